@@ -1,0 +1,1 @@
+"""Command-line interface; imported by nothing else in the package."""

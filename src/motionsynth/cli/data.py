@@ -1,0 +1,140 @@
+"""``motionsynth data ...``: inspect, synthesise and prepare motion data."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from motionsynth.api import SYNTHETIC_PREFIX, load_many
+from motionsynth.core.errors import MotionsynthError
+from motionsynth.data.library import read_library, summarise
+from motionsynth.data.prepare import PrepareOptions, prepare, save_prepared
+
+
+def names(text: str) -> tuple[str, ...]:
+    """A comma-separated list option: ``"a,b"`` -> ``("a", "b")``."""
+    items = tuple(t.strip() for t in text.split(",") if t.strip())
+    if not items:
+        raise argparse.ArgumentTypeError("expected a comma-separated list of names")
+    return items
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser(
+        "data",
+        help="inspect, synthesise and prepare motion data",
+        description="Inspect, synthesise and prepare motion data.",
+    )
+    sub = parser.add_subparsers(dest="data_command", metavar="DATA_COMMAND", required=True)
+
+    info = sub.add_parser(
+        "info",
+        help="summarise a folder, file or the synthetic library",
+        description="Summarise motion data: subjects, label counts, frames, fps, gaps and files left out.",
+    )
+    info.add_argument(
+        "path", help=f"a Body Movement Library folder, a motion file, or '{SYNTHETIC_PREFIX}subjects=30,seed=0'"
+    )
+    info.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    info.set_defaults(handler=run_info)
+
+    prep = sub.add_parser(
+        "prepare",
+        help="segment, window, split and normalise into a training set",
+        description="Canonicalise, cut walking into gait cycles and other actions into windows, hold out test subjects, fit the normaliser on the training split, and write a prepared data set folder.",
+    )
+    prep.add_argument("path", help=f"a Body Movement Library folder, a motion file, or '{SYNTHETIC_PREFIX}...'")
+    prep.add_argument("--out", required=True, type=Path, help="folder to create (must not exist unless --force)")
+    prep.add_argument(
+        "--fps", type=float, default=30.0, help="frame rate for windowed actions (default 30, as the paper)"
+    )
+    prep.add_argument("--window", type=int, default=125, help="frames per window and per gait cycle (default 125)")
+    prep.add_argument("--stride", type=int, default=25, help="frames between window starts (default 25)")
+    prep.add_argument("--test-subjects", type=names, default=(), help="comma-separated subjects to hold out")
+    prep.add_argument(
+        "--test-fraction", type=float, default=0.0, help="hold out this fraction of subjects at random instead"
+    )
+    prep.add_argument("--seed", type=int, default=0, help="seed for the random hold-out (default 0)")
+    prep.add_argument("--mirror", action="store_true", help="add left/right mirrored copies of the training windows")
+    prep.add_argument("--subjects", type=names, help="keep only these subjects")
+    prep.add_argument("--actions", type=names, help="keep only these actions")
+    prep.add_argument("--affects", type=names, help="keep only these affects")
+    prep.add_argument("--force", action="store_true", help="replace --out if it exists")
+    prep.set_defaults(handler=run_prepare)
+
+
+def _scan(path: str, **filters) -> tuple[list, list, list]:
+    if not path.startswith(SYNTHETIC_PREFIX) and Path(path).is_dir() and any(Path(path).rglob("*.ptd")):
+        scan = read_library(path, **filters)
+        return scan.motions, scan.skipped, scan.notes
+    motions = load_many(path)
+    if any(filters.values()):
+        motions = _filter(motions, **filters)
+    return motions, [], []
+
+
+def _filter(motions: list, subjects=None, actions=None, affects=None) -> list:
+    keep = []
+    for m in motions:
+        if subjects and m.subject not in subjects:
+            continue
+        if actions and m.labels.get("action") not in actions:
+            continue
+        if affects and m.labels.get("affect") not in affects:
+            continue
+        keep.append(m)
+    if not keep:
+        raise MotionsynthError("no motion matches the --subjects / --actions / --affects filters")
+    return keep
+
+
+def run_info(args: argparse.Namespace) -> int:
+    motions, skipped, notes = _scan(args.path)
+    summary = {"path": args.path, **summarise(motions, skipped, notes)}
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return 0
+    print(
+        f"{summary['path']}: {summary['motions']} motions, {len(summary['subjects'])} subjects, "
+        f"{summary['frames']} frames ({summary['duration_s']:.0f} s) at {', '.join(f'{f:g}' for f in summary['fps'])} fps, "
+        f"{summary['gaps']} missing markers filled"
+    )
+    if "synthetic" in summary["sources"]:
+        print("note: these motions are SYNTHETIC (motionsynth's built-in library), not recordings")
+    for field, counts in summary["label_counts"].items():
+        print(f"  {field}: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
+    if summary["subjects"]:
+        print("  subjects: " + " ".join(summary["subjects"]))
+    for item in summary["skipped"]:
+        print(f"  skipped {item['file']}: {item['reason']}")
+    for item in summary["notes"]:
+        print(f"  note {item['file']}: {item['note']}")
+    return 0
+
+
+def run_prepare(args: argparse.Namespace) -> int:
+    options = PrepareOptions(
+        fps=args.fps,
+        window=args.window,
+        stride=args.stride,
+        test_subjects=args.test_subjects,
+        test_fraction=args.test_fraction,
+        seed=args.seed,
+        mirror=args.mirror,
+    )
+    if args.out.exists() and not args.force:
+        raise MotionsynthError(f"{args.out} already exists; choose another --out or pass --force")
+    motions, skipped, _ = _scan(args.path, subjects=args.subjects, actions=args.actions, affects=args.affects)
+    data = prepare(motions, options, source=args.path)
+    data.manifest["skipped"] = [{"source": f, "reason": r} for f, r in skipped] + data.manifest["skipped"]
+    save_prepared(data, args.out, overwrite=args.force)
+    counts = data.manifest["counts"]
+    print(
+        f"wrote {args.out}: {counts['windows']} windows from {counts['motions']} motions "
+        f"(train {counts['train']['windows']} from {counts['train']['subjects']} subjects, "
+        f"test {counts['test']['windows']} from {counts['test']['subjects']} subjects)"
+    )
+    if data.manifest["data_source"] == "synthetic":
+        print("note: prepared from SYNTHETIC motions (motionsynth's built-in library)")
+    return 0

@@ -1,0 +1,33 @@
+"""Typed errors: everything a user can cause raises a subclass of :class:`MotionsynthError`.
+
+The CLI turns these into one line on stderr and a non-zero exit; anything else is a bug
+and keeps its traceback.
+"""
+
+from __future__ import annotations
+
+
+class MotionsynthError(Exception):
+    """Base class for errors caused by input a user can fix (files, options, labels)."""
+
+
+class MotionFormatError(MotionsynthError):
+    """A motion file cannot be parsed: the message names the file and the line or field."""
+
+    def __init__(self, path: object, message: str, line: int | None = None) -> None:
+        where = f"{path}" if line is None else f"{path}, line {line}"
+        super().__init__(f"{where}: {message}")
+        self.path = path
+        self.line = line
+
+
+class DataError(MotionsynthError):
+    """Motion data that parsed but cannot be used as asked (too short, no cycles, empty set)."""
+
+
+class LabelError(MotionsynthError):
+    """A label value or label field that the data or the run does not know."""
+
+
+class ConfigError(MotionsynthError):
+    """A configuration key or value that is unknown or has the wrong type."""

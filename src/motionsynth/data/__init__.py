@@ -1,0 +1,1 @@
+"""From motions to training examples: library reader, preprocessing, segmentation, splits."""

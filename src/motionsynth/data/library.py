@@ -1,0 +1,136 @@
+"""The Glasgow Body Movement Library as a folder of PTD files.
+
+Layout as downloaded: ``<root>/<subj>_pt/<subj>_<action>_<affect>_<rep>_fin.ptd``; a flat
+folder of the same files works too. Every file that is not returned is listed with a reason.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from motionsynth.core.errors import DataError, LabelError, MotionsynthError
+from motionsynth.core.motion import Motion
+from motionsynth.formats.ptd import ACTION_CODES, AFFECT_CODES, MotionFormatWarning, parse_bml_name, read_ptd
+
+ACTIONS = tuple(ACTION_CODES.values())
+AFFECTS = tuple(AFFECT_CODES.values())
+STATIC_POSE_M = 0.01  # a recording whose markers all move less than this (std, metres) is a static pose
+
+
+@dataclass
+class LibraryScan:
+    """Motions read from a library folder and every file left out, with the reason."""
+
+    motions: list[Motion]
+    skipped: list[tuple[str, str]] = field(default_factory=list)
+    notes: list[tuple[str, str]] = field(default_factory=list)
+
+
+def _check_values(kind: str, asked: Iterable[str] | None, valid: Iterable[str]) -> set[str] | None:
+    if asked is None:
+        return None
+    asked, valid = set(asked), set(valid)
+    unknown = sorted(asked - valid)
+    if unknown:
+        raise LabelError(f"unknown {kind} {', '.join(map(repr, unknown))}; valid {kind}s: {', '.join(sorted(valid))}")
+    return asked
+
+
+def static_pose(motion: Motion, threshold: float = STATIC_POSE_M) -> bool:
+    """True when no marker moves more than ``threshold`` metres (std over time)."""
+    return float(motion.positions.std(axis=0).max()) < threshold
+
+
+def read_library(
+    root: str | Path,
+    *,
+    subjects: Iterable[str] | None = None,
+    actions: Iterable[str] | None = None,
+    affects: Iterable[str] | None = None,
+    min_seconds: float = 1.0,
+    progress: bool = True,
+) -> LibraryScan:
+    """Read every library recording under ``root`` that passes the filters.
+
+    Args:
+        subjects, actions, affects: keep only these values (None keeps all); an unknown
+            action or affect, or a subject with no file, is a :class:`LabelError`.
+        min_seconds: recordings shorter than this are skipped as too short.
+    """
+    root = Path(root)
+    if not root.exists():
+        raise MotionsynthError(f"{root} does not exist")
+    if not root.is_dir():
+        raise MotionsynthError(f"{root} is not a folder")
+    files = sorted(root.rglob("*.ptd"), key=lambda p: (p.name, str(p)))
+    if not files:
+        raise DataError(f"{root} holds no .ptd files (expected <subj>_pt/<subj>_<action>_<affect>_<rep>_fin.ptd)")
+    actions = _check_values("action", actions, ACTIONS)
+    affects = _check_values("affect", affects, AFFECTS)
+    named = [(p, parse_bml_name(p)) for p in files]
+    known_subjects = {info["subject"] for _, info in named if info}
+    subjects = _check_values("subject", subjects, known_subjects)
+    scan = LibraryScan(motions=[])
+    for path, info in tqdm(named, desc="reading library", unit="file", disable=not progress or None, leave=False):
+        if info is None:
+            scan.skipped.append(
+                (
+                    str(path),
+                    "unparseable name (expected <subj>_<action>_<affect>_<rep>_fin.ptd with a known action and affect)",
+                )
+            )
+            continue
+        if (
+            (subjects and info["subject"] not in subjects)
+            or (actions and info["action"] not in actions)
+            or (affects and info["affect"] not in affects)
+        ):
+            continue
+        _read_one(path, min_seconds, scan)
+    return scan
+
+
+def _read_one(path: Path, min_seconds: float, scan: LibraryScan) -> None:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", MotionFormatWarning)
+        try:
+            motion = read_ptd(path)
+        except MotionsynthError as error:
+            scan.skipped.append((str(path), f"unreadable: {error}"))
+            return
+    scan.notes.extend((str(path), str(w.message).removeprefix(f"{path}: ")) for w in caught)
+    if static_pose(motion):
+        scan.skipped.append((str(path), "static pose (no marker moves more than 1 cm)"))
+    elif motion.duration < min_seconds:
+        scan.skipped.append((str(path), f"too short ({motion.duration:.2f} s < {min_seconds:g} s)"))
+    else:
+        scan.motions.append(motion)
+
+
+def summarise(motions: list[Motion], skipped: list[tuple[str, str]] = (), notes: list[tuple[str, str]] = ()) -> dict:
+    """The summary ``motionsynth data info --json`` prints: one JSON-ready dict."""
+    label_counts: dict[str, dict[str, int]] = {}
+    for motion in motions:
+        for key, value in motion.labels.items():
+            counts = label_counts.setdefault(key, {})
+            counts[str(value)] = counts.get(str(value), 0) + 1
+    frames = [m.num_frames for m in motions]
+    return {
+        "motions": len(motions),
+        "subjects": sorted({m.subject for m in motions if m.subject}),
+        "label_counts": {k: dict(sorted(v.items())) for k, v in sorted(label_counts.items())},
+        "frames": int(np.sum(frames)) if frames else 0,
+        "frames_per_motion": {"min": min(frames), "max": max(frames)} if frames else None,
+        "fps": sorted({m.fps for m in motions}),
+        "duration_s": round(float(sum(m.duration for m in motions)), 3),
+        "gaps": int(sum(m.gap_count for m in motions)),
+        "sources": sorted({"synthetic" if m.source.startswith("synthetic") else "file" for m in motions}),
+        "skipped": [{"file": f, "reason": r} for f, r in skipped],
+        "notes": [{"file": f, "note": n} for f, n in notes],
+    }

@@ -1,0 +1,226 @@
+"""``data prepare``: canonicalise, segment, window, split by subject, fit the normaliser.
+
+A prepared data set is a folder: ``windows.npz`` (the windows in canonical metres and their
+labels), ``normaliser.json`` (fitted on the training split only) and ``manifest.json``
+(parameters, counts, label vocabularies, skipped motions). docs/data.md describes the keys.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from motionsynth.core.atomic import atomic_directory
+from motionsynth.core.errors import DataError, LabelError, MotionsynthError
+from motionsynth.core.motion import Motion
+from motionsynth.core.skeleton import Skeleton
+from motionsynth.data.augment import mirror as mirror_motion
+from motionsynth.data.dataset import ControlSpec, PairDataset
+from motionsynth.data.normalise import Normaliser
+from motionsynth.data.preprocess import canonicalise, resample
+from motionsynth.data.segment import gait_cycles, windows
+from motionsynth.data.splits import holdout_subjects
+
+FORMAT = "motionsynth-prepared"
+VERSION = 1
+LABEL_FIELDS = ("action", "affect")
+
+
+@dataclass(frozen=True)
+class PrepareOptions:
+    """How motions become windows. Walking is cut into gait cycles, other actions into windows."""
+
+    fps: float = 30.0
+    window: int = 125
+    stride: int = 25
+    cycle_actions: tuple[str, ...] = ("walk",)
+    foot: str = "left"
+    canonical: str = "frame"
+    test_subjects: tuple[str, ...] = ()
+    test_fraction: float = 0.0
+    seed: int = 0
+    mirror: bool = False
+
+
+@dataclass
+class PreparedData:
+    """A prepared data set in memory. ``windows`` is (N, W, J, 3) float32 canonical metres."""
+
+    windows: np.ndarray
+    subjects: np.ndarray
+    labels: dict[str, np.ndarray]
+    split: np.ndarray
+    fps: np.ndarray
+    normaliser: Normaliser
+    skeleton: Skeleton
+    manifest: dict = field(default_factory=dict)
+
+    def select(self, split: str) -> np.ndarray:
+        if split not in ("train", "test", "all"):
+            raise DataError(f"unknown split {split!r}; valid splits: train, test, all")
+        return np.arange(len(self.windows)) if split == "all" else np.flatnonzero(self.split == split)
+
+    def control_spec(self, fields: Sequence[str] = ("action",)) -> ControlSpec:
+        return ControlSpec(fields=tuple(fields), vocab={f: tuple(v) for f, v in self.manifest["labels"].items()})
+
+    def dataset(self, split: str = "train", control: Sequence[str] = ("action",), **pairs: int) -> PairDataset:
+        """Normalised (prior, future, control) pairs of one split; ``pairs`` go to PairDataset."""
+        index = self.select(split)
+        if index.size == 0:
+            raise DataError(f"the {split!r} split of this prepared data set is empty")
+        spec = self.control_spec(control)
+        controls = np.stack([spec.encode({f: self.labels[f][i] for f in spec.fields}) for i in index])
+        return PairDataset(
+            self.normaliser.transform(self.windows[index]), controls, self.subjects[index].tolist(), **pairs
+        )
+
+
+def _segment(motion: Motion, options: PrepareOptions) -> list[Motion]:
+    canonical = canonicalise(motion, mode=options.canonical)
+    if motion.labels.get("action") in options.cycle_actions:
+        return gait_cycles(canonical, foot=options.foot, frames=options.window)
+    return windows(resample(canonical, options.fps), length=options.window, stride=options.stride)
+
+
+def _test_subjects(motions: list[Motion], options: PrepareOptions) -> set[str]:
+    present = sorted({m.subject for m in motions})
+    unknown = sorted(set(options.test_subjects) - set(present))
+    if unknown:
+        raise LabelError(
+            f"unknown test subject {', '.join(map(repr, unknown))}; subjects present: {', '.join(present)}"
+        )
+    if options.test_subjects:
+        return set(options.test_subjects)
+    if options.test_fraction > 0:
+        return set(holdout_subjects(present, options.test_fraction, options.seed))
+    return set()
+
+
+def segment_all(
+    motions: list[Motion], options: PrepareOptions, progress: bool = True
+) -> tuple[list[Motion], list[dict]]:
+    """All windows of all motions, and the motions that gave none (with the reason)."""
+    pieces, skipped = [], []
+    for motion in tqdm(motions, desc="segmenting", unit="motion", disable=not progress or None, leave=False):
+        missing = [f for f in LABEL_FIELDS if f not in motion.labels]
+        if missing or not motion.subject:
+            skipped.append({"source": motion.source, "reason": f"no {' or '.join(missing or ['subject'])} label"})
+            continue
+        try:
+            pieces.extend(_segment(motion, options))
+        except DataError as error:
+            skipped.append({"source": motion.source, "reason": str(error)})
+    return pieces, skipped
+
+
+def prepare(
+    motions: list[Motion], options: PrepareOptions = PrepareOptions(), *, source: str = "", progress: bool = True
+) -> PreparedData:
+    """Build a prepared data set in memory (see :func:`save_prepared` to write it)."""
+    if not motions:
+        raise DataError("no motions to prepare")
+    skeleton = motions[0].skeleton
+    if any(m.skeleton != skeleton for m in motions):
+        raise DataError("all motions must share one skeleton; map BVH files with skeleton='bml15'")
+    test = _test_subjects(motions, options)
+    pieces, skipped = segment_all(motions, options, progress)
+    if not pieces:
+        raise DataError(
+            f"no windows could be cut from {len(motions)} motions; first problem: {skipped[0]['reason'] if skipped else 'none'}"
+        )
+    if options.mirror:
+        pieces += [mirror_motion(p) for p in pieces if p.subject not in test]
+    split = np.array(["test" if p.subject in test else "train" for p in pieces])
+    if not (split == "train").any():
+        raise DataError("every window belongs to a test subject; hold out fewer subjects")
+    data = np.stack([p.positions for p in pieces]).astype(np.float32)
+    labels = {f: np.array([str(p.labels[f]) for p in pieces]) for f in LABEL_FIELDS}
+    normaliser = Normaliser.fit(data[split == "train"])
+    manifest = {
+        "format": FORMAT,
+        "version": VERSION,
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "source": source,
+        "data_source": "synthetic" if all(m.source.startswith("synthetic") for m in motions) else "files",
+        "options": {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(options).items()},
+        "skeleton": skeleton.to_dict(),
+        "labels": {f: sorted(set(labels[f].tolist())) for f in LABEL_FIELDS},
+        "test_subjects": sorted(test),
+        "counts": _counts(pieces, split),
+        "skipped": skipped,
+    }
+    return PreparedData(
+        windows=data,
+        subjects=np.array([p.subject for p in pieces]),
+        labels=labels,
+        split=split,
+        fps=np.array([p.fps for p in pieces], dtype=np.float64),
+        normaliser=normaliser,
+        skeleton=skeleton,
+        manifest=manifest,
+    )
+
+
+def _counts(pieces: list[Motion], split: np.ndarray) -> dict:
+    counts: dict = {"windows": len(pieces), "motions": len({p.source for p in pieces})}
+    for name in ("train", "test"):
+        chosen = [p for p, s in zip(pieces, split) if s == name]
+        counts[name] = {
+            "windows": len(chosen),
+            "subjects": len({p.subject for p in chosen}),
+            **{f: dict(sorted(Counter(str(p.labels[f]) for p in chosen).items())) for f in LABEL_FIELDS},
+        }
+    return counts
+
+
+def save_prepared(data: PreparedData, out: str | Path, *, overwrite: bool = False) -> Path:
+    """Write the folder atomically: it appears complete or not at all."""
+    out = Path(out)
+    with atomic_directory(out, overwrite=overwrite) as folder:
+        np.savez(
+            folder / "windows.npz",
+            windows=data.windows,
+            subjects=data.subjects,
+            split=data.split,
+            fps=data.fps,
+            **{f"label_{k}": v for k, v in data.labels.items()},
+        )
+        data.normaliser.save(folder / "normaliser.json")
+        (folder / "manifest.json").write_text(json.dumps(data.manifest, indent=2))
+    return out
+
+
+def load_prepared(path: str | Path) -> PreparedData:
+    """Read a folder written by :func:`save_prepared`."""
+    path = Path(path)
+    needed = [path / n for n in ("manifest.json", "windows.npz", "normaliser.json")]
+    missing = [p.name for p in needed if not p.is_file()]
+    if missing:
+        raise MotionsynthError(
+            f"{path} is not a prepared data set (missing {', '.join(missing)}); make one with 'motionsynth data prepare'"
+        )
+    try:
+        manifest = json.loads(needed[0].read_text())
+        with np.load(needed[1], allow_pickle=False) as archive:
+            arrays = {k: archive[k] for k in archive.files}
+    except (OSError, ValueError) as error:
+        raise MotionsynthError(f"{path}: prepared data set is unreadable ({error})") from None
+    if manifest.get("format") != FORMAT or manifest.get("version") != VERSION:
+        raise MotionsynthError(f"{path}: not a version-{VERSION} {FORMAT} folder")
+    return PreparedData(
+        windows=arrays["windows"],
+        subjects=arrays["subjects"],
+        labels={k.removeprefix("label_"): v for k, v in arrays.items() if k.startswith("label_")},
+        split=arrays["split"],
+        fps=arrays["fps"],
+        normaliser=Normaliser.load(needed[2]),
+        skeleton=Skeleton.from_dict(manifest["skeleton"]),
+        manifest=manifest,
+    )

@@ -1,0 +1,89 @@
+"""File formats, chosen by suffix through one registry: PTD, BVH, NPZ.
+
+Readers convert units and axes at the edge and return :class:`~motionsynth.core.Motion` in
+metres, Z up (docs/conventions.md).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from motionsynth.core.errors import MotionFormatError, MotionsynthError
+from motionsynth.core.motion import Motion
+from motionsynth.core.skeleton import get_skeleton
+from motionsynth.formats.bvh import read_bvh
+from motionsynth.formats.jointmap import map_to_bml15
+from motionsynth.formats.npz import read_npz, write_npz
+from motionsynth.formats.ptd import read_ptd, write_ptd
+
+
+@dataclass(frozen=True)
+class Format:
+    name: str
+    read: Callable[[Path], list[Motion]]
+    write: Callable[[list[Motion], Path], None] | None
+
+
+def _write_one_ptd(motions: list[Motion], path: Path) -> None:
+    if len(motions) != 1:
+        raise MotionsynthError(
+            f"{path}: a PTD file holds one motion, got {len(motions)}; save them as .npz or one file each"
+        )
+    write_ptd(motions[0], path)
+
+
+FORMATS: dict[str, Format] = {
+    ".ptd": Format("PTD (Body Movement Library)", lambda p: [read_ptd(p)], _write_one_ptd),
+    ".bvh": Format("BVH (Biovision hierarchy)", lambda p: [read_bvh(p)], None),
+    ".npz": Format("motionsynth NPZ", read_npz, write_npz),
+}
+
+
+def format_for(path: Path) -> Format:
+    suffix = path.suffix.lower()
+    try:
+        return FORMATS[suffix]
+    except KeyError:
+        raise MotionFormatError(
+            path, f"unknown file type {suffix or '(none)'!r}; known: {', '.join(FORMATS)}"
+        ) from None
+
+
+def _to_skeleton(motion: Motion, skeleton: str | None) -> Motion:
+    if skeleton is None:
+        return motion
+    get_skeleton(skeleton)  # an unknown name fails with the list of known ones
+    return map_to_bml15(motion)
+
+
+def read_file(path: str | Path, skeleton: str | None = None, *, unit_scale: float | None = None) -> list[Motion]:
+    """All motions in one file; ``skeleton="bml15"`` maps other skeletons onto the library's."""
+    path = Path(path)
+    if not path.exists():
+        raise MotionsynthError(f"{path} does not exist")
+    if path.is_dir():
+        raise MotionsynthError(f"{path} is a folder; use load_many for folders")
+    fmt = format_for(path)
+    if unit_scale is not None and path.suffix.lower() == ".bvh":
+        motions = [read_bvh(path, unit_scale=unit_scale)]
+    else:
+        motions = fmt.read(path)
+    return [_to_skeleton(m, skeleton) for m in motions]
+
+
+def write_file(motions: Motion | Sequence[Motion], path: str | Path) -> None:
+    """Write one or many motions by suffix; nothing is left half-written on failure."""
+    path = Path(path)
+    fmt = format_for(path)
+    if fmt.write is None:
+        raise MotionsynthError(
+            f"{path}: writing {fmt.name} is not supported; known writable types: "
+            + ", ".join(s for s, f in FORMATS.items() if f.write)
+        )
+    items = [motions] if isinstance(motions, Motion) else list(motions)
+    fmt.write(items, path)
+
+
+__all__ = ["FORMATS", "Format", "format_for", "map_to_bml15", "read_file", "write_file"]
