@@ -12,6 +12,11 @@ from motionsynth.formats import FORMATS, read_file, write_file
 SYNTHETIC_PREFIX = "synthetic:"
 
 
+def is_synthetic_spec(text: str) -> bool:
+    """True for ``"synthetic"`` and ``"synthetic:key=value,..."``, the built-in library's names."""
+    return text == "synthetic" or text.startswith(SYNTHETIC_PREFIX)
+
+
 def load(path: str | Path, skeleton: str | None = None, *, unit_scale: float | None = None) -> Motion:
     """One motion from a PTD, BVH or single-motion NPZ file.
 
@@ -34,7 +39,7 @@ def load_many(path: str | Path, skeleton: str | None = None) -> list[Motion]:
     a known type. ``"synthetic:subjects=30,seed=0"`` builds the synthetic library.
     """
     text = str(path)
-    if text.startswith(SYNTHETIC_PREFIX):
+    if is_synthetic_spec(text):
         from motionsynth.data.synthetic import load_synthetic_spec
 
         return load_synthetic_spec(text[len(SYNTHETIC_PREFIX) :])

@@ -6,10 +6,11 @@ import argparse
 import json
 from pathlib import Path
 
-from motionsynth.api import SYNTHETIC_PREFIX, load_many
+from motionsynth.api import SYNTHETIC_PREFIX, is_synthetic_spec, load, load_many
 from motionsynth.core.errors import MotionsynthError
-from motionsynth.data.library import read_library, summarise
-from motionsynth.data.prepare import PrepareOptions, prepare, save_prepared
+
+# Handlers import what they need when they run: `motionsynth --help` and a bad path must not
+# wait seconds for torch, scipy and scikit-learn to load.
 
 
 def names(text: str) -> tuple[str, ...]:
@@ -63,9 +64,37 @@ def register(commands: argparse._SubParsersAction) -> None:
     prep.add_argument("--force", action="store_true", help="replace --out if it exists")
     prep.set_defaults(handler=run_prepare)
 
+    synth = sub.add_parser(
+        "synth",
+        help="write the built-in synthetic library as a PTD folder tree",
+        description="Write the built-in synthetic library as a Body-Movement-Library-style folder tree (<subj>_pt/<subj>_<action>_<affect>_<rep>_fin.ptd) with a synthetic.json marker. The motions are SYNTHETIC.",
+    )
+    synth.add_argument("--out", required=True, type=Path, help="folder to create (must not exist unless --force)")
+    synth.add_argument("--subjects", type=int, default=30, help="number of subjects (default 30)")
+    synth.add_argument("--seed", type=int, default=0, help="library seed (default 0)")
+    synth.add_argument(
+        "--repetitions", type=int, default=10, help="repetitions of each arm action per affect (default 10)"
+    )
+    synth.add_argument("--walks", type=int, default=2, help="long walks per affect (default 2)")
+    synth.add_argument("--force", action="store_true", help="replace --out if it exists")
+    synth.set_defaults(handler=run_synth)
+
+    cal = sub.add_parser(
+        "calibrate",
+        help="compare synthetic neutral walking with a real walking file",
+        description="Run the same gait measurements on real walking recordings and on the synthetic library's neutral walks, and print them side by side.",
+    )
+    cal.add_argument("real", nargs="+", help="real walking files (e.g. ../shared/data/real/bml/ale_walk_nu_1_fin.ptd)")
+    cal.add_argument("--subjects", type=int, default=30, help="synthetic subjects to measure (default 30)")
+    cal.add_argument("--seed", type=int, default=0, help="library seed (default 0)")
+    cal.add_argument("--json", action="store_true", help="print the table as JSON")
+    cal.set_defaults(handler=run_calibrate)
+
 
 def _scan(path: str, **filters) -> tuple[list, list, list]:
-    if not path.startswith(SYNTHETIC_PREFIX) and Path(path).is_dir() and any(Path(path).rglob("*.ptd")):
+    from motionsynth.data.library import read_library
+
+    if not is_synthetic_spec(path) and Path(path).is_dir() and any(Path(path).rglob("*.ptd")):
         scan = read_library(path, **filters)
         return scan.motions, scan.skipped, scan.notes
     motions = load_many(path)
@@ -90,6 +119,8 @@ def _filter(motions: list, subjects=None, actions=None, affects=None) -> list:
 
 
 def run_info(args: argparse.Namespace) -> int:
+    from motionsynth.data.library import summarise
+
     motions, skipped, notes = _scan(args.path)
     summary = {"path": args.path, **summarise(motions, skipped, notes)}
     if args.json:
@@ -114,6 +145,8 @@ def run_info(args: argparse.Namespace) -> int:
 
 
 def run_prepare(args: argparse.Namespace) -> int:
+    from motionsynth.data.prepare import PrepareOptions, prepare, save_prepared
+
     options = PrepareOptions(
         fps=args.fps,
         window=args.window,
@@ -137,4 +170,38 @@ def run_prepare(args: argparse.Namespace) -> int:
     )
     if data.manifest["data_source"] == "synthetic":
         print("note: prepared from SYNTHETIC motions (motionsynth's built-in library)")
+    return 0
+
+
+def run_synth(args: argparse.Namespace) -> int:
+    from motionsynth.data.synthetic import SyntheticSpec, write_synthetic_tree
+
+    spec = SyntheticSpec(subjects=args.subjects, seed=args.seed, repetitions=args.repetitions, walks=args.walks)
+    if args.out.exists() and not args.force:
+        raise MotionsynthError(f"{args.out} already exists; choose another --out or pass --force")
+    count = write_synthetic_tree(spec, args.out, overwrite=args.force)
+    print(
+        f"wrote {count} SYNTHETIC recordings of {args.subjects} subjects to {args.out} (marker: {args.out}/synthetic.json)"
+    )
+    return 0
+
+
+def run_calibrate(args: argparse.Namespace) -> int:
+    from motionsynth.data.synthetic import SyntheticSpec
+    from motionsynth.data.synthetic.calibration import calibration_table, format_table
+
+    real = [load(p, skeleton="bml15") for p in args.real]
+    spec = SyntheticSpec(subjects=args.subjects, seed=args.seed, actions=("walk",), affects=("neutral",))
+    rows = calibration_table(real, spec)
+    if args.json:
+        print(json.dumps(rows, indent=2))
+    else:
+        print(
+            f"real: {', '.join(args.real)}\nsynthetic: {args.subjects} subjects x {spec.walks} neutral walks (seed {args.seed})"
+        )
+        print(format_table(rows))
+    missing = [r["measure"] for r in rows if not r["contained"]]
+    if missing:
+        print(f"real values outside the synthetic range: {', '.join(missing)}")
+        return 1
     return 0

@@ -16,6 +16,7 @@ from tqdm import tqdm
 
 from motionsynth.core.errors import DataError, LabelError, MotionsynthError
 from motionsynth.core.motion import Motion
+from motionsynth.data.synthetic.library import synthetic_marker
 from motionsynth.formats.ptd import ACTION_CODES, AFFECT_CODES, MotionFormatWarning, parse_bml_name, read_ptd
 
 ACTIONS = tuple(ACTION_CODES.values())
@@ -40,6 +41,11 @@ def _check_values(kind: str, asked: Iterable[str] | None, valid: Iterable[str]) 
     if unknown:
         raise LabelError(f"unknown {kind} {', '.join(map(repr, unknown))}; valid {kind}s: {', '.join(sorted(valid))}")
     return asked
+
+
+def is_synthetic(motion: Motion) -> bool:
+    """True for motions of the built-in synthetic library, in memory or read from its tree."""
+    return motion.source == "synthetic" or bool(motion.metadata.get("synthetic"))
 
 
 def static_pose(motion: Motion, threshold: float = STATIC_POSE_M) -> bool:
@@ -77,6 +83,7 @@ def read_library(
     known_subjects = {info["subject"] for _, info in named if info}
     subjects = _check_values("subject", subjects, known_subjects)
     scan = LibraryScan(motions=[])
+    synthetic = synthetic_marker(root) is not None
     for path, info in tqdm(named, desc="reading library", unit="file", disable=not progress or None, leave=False):
         if info is None:
             scan.skipped.append(
@@ -92,11 +99,11 @@ def read_library(
             or (affects and info["affect"] not in affects)
         ):
             continue
-        _read_one(path, min_seconds, scan)
+        _read_one(path, min_seconds, scan, synthetic)
     return scan
 
 
-def _read_one(path: Path, min_seconds: float, scan: LibraryScan) -> None:
+def _read_one(path: Path, min_seconds: float, scan: LibraryScan, synthetic: bool) -> None:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", MotionFormatWarning)
         try:
@@ -105,6 +112,8 @@ def _read_one(path: Path, min_seconds: float, scan: LibraryScan) -> None:
             scan.skipped.append((str(path), f"unreadable: {error}"))
             return
     scan.notes.extend((str(path), str(w.message).removeprefix(f"{path}: ")) for w in caught)
+    if synthetic:  # a tree written by `motionsynth data synth`: never mistaken for recordings
+        motion.metadata["synthetic"] = True
     if static_pose(motion):
         scan.skipped.append((str(path), "static pose (no marker moves more than 1 cm)"))
     elif motion.duration < min_seconds:
@@ -130,7 +139,7 @@ def summarise(motions: list[Motion], skipped: list[tuple[str, str]] = (), notes:
         "fps": sorted({m.fps for m in motions}),
         "duration_s": round(float(sum(m.duration for m in motions)), 3),
         "gaps": int(sum(m.gap_count for m in motions)),
-        "sources": sorted({"synthetic" if m.source.startswith("synthetic") else "file" for m in motions}),
+        "sources": sorted({"synthetic" if is_synthetic(m) else "file" for m in motions}),
         "skipped": [{"file": f, "reason": r} for f, r in skipped],
         "notes": [{"file": f, "note": n} for f, n in notes],
     }

@@ -23,6 +23,7 @@ from motionsynth.core.motion import Motion
 from motionsynth.core.skeleton import Skeleton
 from motionsynth.data.augment import mirror as mirror_motion
 from motionsynth.data.dataset import ControlSpec, PairDataset
+from motionsynth.data.library import is_synthetic
 from motionsynth.data.normalise import Normaliser
 from motionsynth.data.preprocess import canonicalise, resample
 from motionsynth.data.segment import gait_cycles, windows
@@ -108,13 +109,18 @@ def segment_all(
 ) -> tuple[list[Motion], list[dict]]:
     """All windows of all motions, and the motions that gave none (with the reason)."""
     pieces, skipped = [], []
-    for motion in tqdm(motions, desc="segmenting", unit="motion", disable=not progress or None, leave=False):
+    for number, motion in enumerate(
+        tqdm(motions, desc="segmenting", unit="motion", disable=not progress or None, leave=False)
+    ):
         missing = [f for f in LABEL_FIELDS if f not in motion.labels]
         if missing or not motion.subject:
             skipped.append({"source": motion.source, "reason": f"no {' or '.join(missing or ['subject'])} label"})
             continue
         try:
-            pieces.extend(_segment(motion, options))
+            pieces.extend(
+                p.with_positions(p.positions, metadata=dict(p.metadata, motion=number))
+                for p in _segment(motion, options)
+            )
         except DataError as error:
             skipped.append({"source": motion.source, "reason": str(error)})
     return pieces, skipped
@@ -148,7 +154,7 @@ def prepare(
         "version": VERSION,
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "source": source,
-        "data_source": "synthetic" if all(m.source.startswith("synthetic") for m in motions) else "files",
+        "data_source": "synthetic" if all(is_synthetic(m) for m in motions) else "files",
         "options": {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(options).items()},
         "skeleton": skeleton.to_dict(),
         "labels": {f: sorted(set(labels[f].tolist())) for f in LABEL_FIELDS},
@@ -169,7 +175,7 @@ def prepare(
 
 
 def _counts(pieces: list[Motion], split: np.ndarray) -> dict:
-    counts: dict = {"windows": len(pieces), "motions": len({p.source for p in pieces})}
+    counts: dict = {"windows": len(pieces), "motions": len({p.metadata.get("motion") for p in pieces})}
     for name in ("train", "test"):
         chosen = [p for p, s in zip(pieces, split) if s == name]
         counts[name] = {

@@ -12,6 +12,7 @@ from motionsynth.data.preprocess import canonicalise
 
 CYCLE_FRAMES = 125
 FEET = ("left", "right")
+MIN_STEP_M = 0.05
 
 
 def _foot_forward(motion: Motion, foot: str) -> np.ndarray:
@@ -42,14 +43,16 @@ def heel_strikes(motion: Motion, foot: str = "left") -> np.ndarray:
 
     A heel strike is where the ankle is furthest ahead of the pelvis, measured in the body's
     own heading-normalised frame, so turns along the path do not disturb it. Peaks closer than
-    60 % of the stride period or smaller than a quarter of the signal's range are ignored.
+    60 % of the stride period, or smaller than a quarter of the signal's range or than 5 cm
+    (swaying while standing), are ignored.
     """
     signal = _foot_forward(motion, foot)
     period = stride_period(signal, motion.fps)
     if period is None:
         return np.zeros(0, dtype=np.int64)
     spread = np.percentile(signal, 95) - np.percentile(signal, 5)
-    peaks, _ = find_peaks(signal, distance=max(1, int(0.6 * period * motion.fps)), prominence=0.25 * spread)
+    prominence = max(0.25 * spread, MIN_STEP_M)
+    peaks, _ = find_peaks(signal, distance=max(1, int(0.6 * period * motion.fps)), prominence=prominence)
     return peaks.astype(np.int64)
 
 

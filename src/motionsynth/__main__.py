@@ -1,0 +1,3 @@
+from motionsynth.cli.main import entry_point
+
+entry_point()

@@ -1,0 +1,20 @@
+"""Small motions for tests, made with the synthetic generator (fast, deterministic)."""
+
+from __future__ import annotations
+
+from functools import cache
+
+from motionsynth import Motion
+from motionsynth.data.synthetic.library import SyntheticSpec, make_recording, recordings
+
+SMALL = SyntheticSpec(subjects=4, repetitions=2, walks=1, walk_seconds=12.0)
+
+
+@cache
+def recording(
+    action: str = "walk", affect: str = "neutral", subject: int = 0, repetition: int = 1, spec: SyntheticSpec = SMALL
+) -> Motion:
+    for item in recordings(spec, subject):
+        if item[2:] == (action, affect, repetition):
+            return make_recording(spec, *item)
+    raise KeyError((action, affect, subject, repetition))

@@ -1,0 +1,121 @@
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from motionsynth.cli.main import main
+from motionsynth.formats.ptd import format_ptd
+from tests.helpers import recording
+
+SMALL_SPEC = "synthetic:subjects=2,repetitions=1,walks=1,walk_seconds=8"
+
+
+def run_cli(*args, cwd=None):
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1] / "src"))
+    return subprocess.run(
+        [sys.executable, "-m", "motionsynth", *args], capture_output=True, text=True, cwd=cwd, env=env, timeout=300
+    )
+
+
+def test_info_json_on_the_real_folder(real_ptd):
+    result = run_cli("data", "info", str(real_ptd.parent), "--json")
+    assert result.returncode == 0, result.stderr
+    info = json.loads(result.stdout)
+    assert info["motions"] == 1 and info["subjects"] == ["ale"] and info["frames"] == 1500 and info["fps"] == [60.0]
+    assert info["label_counts"] == {"action": {"walk": 1}, "affect": {"neutral": 1}}
+    assert info["gaps"] == 0 and info["skipped"] == [] and "1501" in info["notes"][0]["note"]
+
+
+def test_info_says_synthetic(capsys, tmp_path, monkeypatch):
+    monkeypatch.setenv("MOTIONSYNTH_CACHE", str(tmp_path))
+    assert main(["data", "info", SMALL_SPEC]) == 0
+    out = capsys.readouterr().out
+    assert "SYNTHETIC" in out and "2 subjects" in out
+
+
+def test_synth_then_prepare_then_info(tmp_path, capsys):
+    assert (
+        main(["data", "synth", "--out", str(tmp_path / "lib"), "--subjects", "3", "--repetitions", "1", "--walks", "1"])
+        == 0
+    )
+    assert main(["data", "info", str(tmp_path / "lib"), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out.split("\n", 1)[1])
+    assert info["motions"] == 3 * 4 * 4 and info["sources"] == ["synthetic"]
+    assert (
+        main(
+            [
+                "data",
+                "prepare",
+                str(tmp_path / "lib"),
+                "--out",
+                str(tmp_path / "prep"),
+                "--test-fraction",
+                "0.34",
+                "--actions",
+                "walk,knock",
+            ]
+        )
+        == 0
+    )
+    manifest = json.loads((tmp_path / "prep" / "manifest.json").read_text())
+    assert manifest["data_source"] == "synthetic" and len(manifest["test_subjects"]) == 1
+    assert set(manifest["counts"]["train"]["action"]) == {"walk", "knock"}
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["data", "info", "/no/such/folder"], "/no/such/folder does not exist"),
+        (["data", "info", "{empty}"], "holds no motion files"),
+        (["data", "info", "{bad}"], "line 3: expected 45 numbers (15 joints x 3), found 44"),
+        (["data", "prepare", "synthetic:subject=2", "--out", "{out}"], "valid keys: subjects"),
+        (["data", "prepare", "{lib}", "--out", "{out}", "--actions", "jump"], "unknown action 'jump'"),
+        (["data", "prepare", "{lib}", "--out", "{lib}"], "already exists"),
+        (["data", "prepare", "{short}", "--out", "{out}"], "no windows could be cut"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(tmp_path, args, message):
+    (tmp_path / "empty").mkdir()
+    bad = tmp_path / "bad.ptd"
+    bad.write_bytes(b"2\n" + b"1 " * 45 + b"\n" + b"1 " * 44 + b"\n")
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    walk = recording()
+    (lib / f"{walk.subject}_walk_nu_1_fin.ptd").write_bytes(format_ptd(walk))
+    short = tmp_path / "short.npz"
+    from motionsynth import save
+
+    save(walk.with_positions(walk.positions[:50], gaps=None), short)
+    names = {"empty": tmp_path / "empty", "bad": bad, "lib": lib, "out": tmp_path / "out", "short": short}
+    result = run_cli(*[a.format(**names) for a in args])
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("motionsynth: error: ") and message in lines[0], result.stderr
+    assert "Traceback" not in result.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_help_everywhere():
+    for args in (
+        ["--help"],
+        ["data", "--help"],
+        ["data", "info", "--help"],
+        ["data", "prepare", "--help"],
+        ["data", "synth", "--help"],
+        ["data", "calibrate", "--help"],
+    ):
+        result = run_cli(*args)
+        assert result.returncode == 0 and "usage: motionsynth" in result.stdout
+
+
+def test_calibrate_command(real_ptd):
+    result = run_cli("data", "calibrate", str(real_ptd), "--subjects", "30", "--json")
+    assert result.returncode == 0, result.stdout + result.stderr
+    rows = json.loads(result.stdout)
+    assert all(r["contained"] for r in rows) and np.isclose(
+        next(r for r in rows if r["measure"] == "thigh (m)")["real"][0], 0.454, atol=0.005
+    )

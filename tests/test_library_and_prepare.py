@@ -1,0 +1,123 @@
+import json
+
+import numpy as np
+import pytest
+
+import motionsynth
+from motionsynth import DataError, LabelError, MotionsynthError
+from motionsynth.data.library import read_library
+from motionsynth.data.normalise import Normaliser
+from motionsynth.data.prepare import PrepareOptions, load_prepared, prepare, save_prepared
+from motionsynth.formats.ptd import format_ptd
+from tests.helpers import recording
+
+
+def write_tree(root, flat=False):
+    items = [
+        ("walk", "neutral", 0),
+        ("knock", "angry", 0),
+        ("walk", "sad", 1),
+        ("lift", "happy", 1),
+        ("throw", "neutral", 2),
+    ]
+    for action, affect, subject in items:
+        m = recording(action, affect, subject)
+        folder = root if flat else root / f"{m.subject}_pt"
+        folder.mkdir(parents=True, exist_ok=True)
+        code = {"neutral": "nu", "angry": "an", "sad": "sa", "happy": "ha"}[affect]
+        (folder / f"{m.subject}_{action}_{code}_1_fin.ptd").write_bytes(format_ptd(m))
+    return [recording(a, f, s) for a, f, s in items]
+
+
+@pytest.mark.parametrize("flat", [False, True])
+def test_reads_nested_and_flat_trees_with_labels(tmp_path, flat):
+    expected = write_tree(tmp_path, flat)
+    scan = read_library(tmp_path, progress=False)
+    assert len(scan.motions) == 5 and not scan.skipped
+    by_name = {(m.subject, m.labels["action"], m.labels["affect"]): m for m in scan.motions}
+    for m in expected:
+        got = by_name[(m.subject, m.labels["action"], m.labels["affect"])]
+        np.testing.assert_allclose(got.positions, m.positions, atol=1e-5)
+        assert got.metadata["repetition"] == 1
+
+
+def test_filters_and_skip_reasons(tmp_path):
+    motions = write_tree(tmp_path)
+    folder = tmp_path / f"{motions[0].subject}_pt"
+    (folder / "notes_fin.ptd").write_text("1\n")
+    still = motions[0].with_positions(np.repeat(motions[0].positions[:1], 200, axis=0), gaps=None)
+    (folder / f"{motions[0].subject}_knock_nu_2_fin.ptd").write_bytes(format_ptd(still))
+    (folder / f"{motions[0].subject}_knock_nu_3_fin.ptd").write_bytes(
+        format_ptd(motions[0].with_positions(motions[0].positions[300:330], gaps=None))
+    )
+    (folder / f"{motions[0].subject}_knock_nu_4_fin.ptd").write_text("1\n1 2 3\n")
+    scan = read_library(tmp_path, progress=False)
+    reasons = sorted(r.split(" ")[0] for _, r in scan.skipped)
+    assert reasons == ["static", "too", "unparseable", "unreadable:"], scan.skipped
+    assert any("line 2: expected 45 numbers" in r for _, r in scan.skipped)
+    only = read_library(tmp_path, actions=["walk"], affects=["sad"], progress=False)
+    assert [(m.labels["action"], m.labels["affect"]) for m in only.motions] == [("walk", "sad")]
+    with pytest.raises(LabelError, match="unknown action 'jump'; valid actions: knock, lift, throw, walk"):
+        read_library(tmp_path, actions=["jump"])
+    with pytest.raises(LabelError, match="unknown subject 'zzz'"):
+        read_library(tmp_path, subjects=["zzz"])
+
+
+def test_missing_and_empty_folders(tmp_path):
+    with pytest.raises(MotionsynthError, match="does not exist"):
+        read_library(tmp_path / "nope")
+    with pytest.raises(DataError, match="holds no .ptd files"):
+        read_library(tmp_path)
+    with pytest.raises(DataError, match="holds no motion files"):
+        motionsynth.load_many(tmp_path)
+
+
+def small_library():
+    return [recording(a, f, s) for s in range(3) for a in ("walk", "knock") for f in ("neutral", "sad")]
+
+
+def test_prepare_cuts_splits_normalises_and_round_trips(tmp_path):
+    motions = small_library()
+    test_subject = motions[-1].subject
+    data = prepare(motions, PrepareOptions(test_subjects=(test_subject,), mirror=True), progress=False)
+    assert data.windows.shape[1:] == (125, 15, 3)
+    assert set(data.subjects[data.split == "test"]) == {test_subject}
+    assert not any(data.labels["action"][data.split == "test"] == "") and data.manifest["test_subjects"] == [
+        test_subject
+    ]
+    train = data.windows[data.split == "train"]
+    np.testing.assert_allclose(data.normaliser.mean, Normaliser.fit(train).mean, atol=1e-6)  # train only
+    assert not np.allclose(data.normaliser.mean, Normaliser.fit(data.windows).mean, atol=1e-4)
+    counts = data.manifest["counts"]
+    assert counts["train"]["action"]["walk"] > 0 and counts["test"]["windows"] == (data.split == "test").sum()
+    assert data.manifest["data_source"] == "synthetic"
+    out = save_prepared(data, tmp_path / "prepared")
+    back = load_prepared(out)
+    np.testing.assert_array_equal(back.windows, data.windows)
+    np.testing.assert_array_equal(back.labels["affect"], data.labels["affect"])
+    pairs = back.dataset("train", control=("action", "affect"))
+    item = pairs[0]
+    assert item["prior"].shape == (25, 45) and item["control"].shape == (4,)
+    with pytest.raises(MotionsynthError, match="already exists"):
+        save_prepared(data, out)
+
+
+def test_prepare_errors_leave_nothing_behind(tmp_path):
+    with pytest.raises(LabelError, match="unknown test subject 'zzz'"):
+        prepare(small_library(), PrepareOptions(test_subjects=("zzz",)), progress=False)
+    with pytest.raises(DataError, match="no windows could be cut"):
+        prepare([recording("knock").with_positions(recording("knock").positions[:100], gaps=None)], progress=False)
+    with pytest.raises(MotionsynthError, match="not a prepared data set"):
+        load_prepared(tmp_path)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_prepared_folder_is_written_atomically(tmp_path, monkeypatch):
+    data = prepare(small_library(), progress=False)
+    monkeypatch.setattr(
+        "motionsynth.data.prepare.json.dumps", lambda *a, **k: (_ for _ in ()).throw(OSError("disk full"))
+    )
+    with pytest.raises(OSError, match="disk full"):
+        save_prepared(data, tmp_path / "prepared")
+    assert list(tmp_path.iterdir()) == []
+    assert json  # the real module is untouched outside the patch

@@ -1,0 +1,168 @@
+import warnings
+
+import numpy as np
+import pytest
+from sklearn.linear_model import LogisticRegression
+from sklearn.model_selection import LeaveOneGroupOut, cross_val_predict
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import StandardScaler
+
+import motionsynth
+from motionsynth import BML15, ConfigError
+from motionsynth.data.gait import measure_gait
+from motionsynth.data.library import read_library
+from motionsynth.data.prepare import PrepareOptions, segment_all
+from motionsynth.data.synthetic import SyntheticSpec, load_synthetic, parse_spec, write_synthetic_tree
+from motionsynth.data.synthetic.actions import AFFECTS, arm_action, walk
+from motionsynth.data.synthetic.body import _REAL_IDS, body_positions, make_subjects, place_in_world
+from motionsynth.data.synthetic.calibration import calibration_table
+from motionsynth.formats.ptd import format_ptd
+from tests.helpers import SMALL, recording
+
+
+@pytest.fixture(scope="session")
+def library():
+    """The default library (30 subjects x 4 actions x 4 affects), cached between runs."""
+    return load_synthetic(SyntheticSpec(), progress=False)
+
+
+@pytest.fixture(scope="session")
+def pieces(library):
+    return segment_all(library, PrepareOptions(), progress=False)[0]
+
+
+def test_deterministic_for_a_seed():
+    a = recording("throw", "angry", 1)
+    b = motionsynth.data.synthetic.library.make_recording(SMALL, 1, make_subjects(4, 0)[1], "throw", "angry", 1)
+    np.testing.assert_array_equal(a.positions, b.positions)
+    other = SyntheticSpec(subjects=4, repetitions=2, walks=1, walk_seconds=12.0, seed=1)
+    assert make_subjects(4, 1)[0].id != make_subjects(4, 0)[0].id or not np.allclose(
+        recording("walk", spec=other).positions[:50], recording("walk").positions[:50]
+    )
+
+
+def test_subjects_are_adults_with_unique_invented_ids():
+    subjects = make_subjects(30, 0)
+    ids = [s.id for s in subjects]
+    assert len(set(ids)) == 30 and all(len(i) == 3 and i.isalpha() for i in ids) and not set(ids) & _REAL_IDS
+    statures = np.array([s.stature for s in subjects])
+    assert 1.5 < statures.min() and statures.max() < 1.95 and statures.std() > 0.04
+    assert {s.handedness for s in subjects} <= {"l", "r"}
+
+
+@pytest.mark.parametrize("action", ["walk", "knock", "lift", "throw"])
+def test_bones_are_exactly_constant_before_noise_and_differ_between_subjects(action):
+    rng = np.random.default_rng(0)
+    thighs = []
+    for subject in make_subjects(3, 0):
+        if action == "walk":
+            pose, heading = walk(subject, AFFECTS["happy"], rng, 10.0, 60.0)
+        else:
+            pose, heading = arm_action(action, subject, AFFECTS["angry"], rng, 60.0)
+        p = place_in_world(subject, body_positions(subject, pose), heading, np.zeros(2))
+        lengths = np.stack([np.linalg.norm(p[:, a] - p[:, b], axis=-1) for a, b in BML15.bones], axis=1)
+        assert (lengths.max(0) - lengths.min(0)).max() < 1e-3  # < 1 mm within the subject
+        thighs.append(lengths[0, BML15.bones.index((BML15.index("left_hip"), BML15.index("left_knee")))])
+    assert np.ptp(thighs) > 0.005
+
+
+def test_realism_details():
+    m = recording("knock", "neutral", 2)
+    assert m.source == "synthetic" and m.metadata["synthetic"] and m.fps == 60.0
+    drift = lambda a, b: np.linalg.norm(m.positions[b] - m.positions[a], axis=-1).max()  # noqa: E731
+    assert drift(0, 30) < 0.02 and drift(-31, -1) < 0.02  # starts and ends at rest
+    wrist = "right_wrist" if m.metadata["handedness"] == "r" else "left_wrist"
+    assert np.ptp(m.positions[:, BML15.index(wrist), 2]) > 0.4  # the knocking arm rises
+    walks = [recording("walk", f, s) for s in range(4) for f in AFFECTS]
+    gaps = [w.gaps for w in walks if w.gaps is not None]
+    assert gaps, "some recordings have dropped markers"
+    text = format_ptd(next(w for w in walks if w.gaps is not None)).decode()
+    assert " 0 0 0 " in text or text.split("\n")[1].startswith("0 0 0")  # written as the library does
+    # marker noise of a few millimetres on otherwise rigid bones
+    jitter = np.std(np.diff(m.positions[:60, BML15.index("head")], n=2, axis=0))
+    assert 0.0005 < jitter < 0.006
+
+
+def test_walking_speed_ranks_sad_neutral_happy_angry(library):
+    speeds = {}
+    for m in library:
+        if m.labels["action"] == "walk":
+            speeds.setdefault(m.labels["affect"], []).append(measure_gait(m)["walking speed (m/s)"])
+    median = {a: np.median(v) for a, v in speeds.items()}
+    assert median["sad"] < median["neutral"] < min(median["happy"], median["angry"]), median
+
+
+def window_features(p):
+    x = p.positions.reshape(len(p.positions), -1).astype(np.float64)
+    return np.concatenate([x.mean(0), x.std(0), np.abs(np.diff(x, axis=0)).mean(0) * p.fps, [p.duration]])
+
+
+def test_action_easy_affect_subtle_identity_recoverable(pieces):
+    features = np.stack([window_features(p) for p in pieces])
+    subjects = np.array([p.subject for p in pieces])
+    classifier = make_pipeline(StandardScaler(), LogisticRegression(max_iter=2000, C=0.1))
+    accuracy = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for name in ("action", "affect"):
+            labels = np.array([p.labels[name] for p in pieces])
+            predicted = cross_val_predict(
+                classifier, features, labels, groups=subjects, cv=LeaveOneGroupOut(), n_jobs=2
+            )
+            accuracy[name] = float((predicted == labels).mean())
+        walking = np.array([p.labels["action"] == "walk" for p in pieces])
+        repetition = np.array([p.metadata["repetition"] for p in pieces])
+        train, test = walking & (repetition == 1), walking & (repetition == 2)
+        classifier.fit(features[train], subjects[train])
+        accuracy["identity"] = float((classifier.predict(features[test]) == subjects[test]).mean())
+    print("synthetic library, logistic regression:", accuracy)
+    assert accuracy["action"] >= 0.95
+    assert 0.40 <= accuracy["affect"] <= 0.90
+    assert accuracy["identity"] >= 5 / 30
+
+
+def test_calibration_against_the_real_walk(real_ptd):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        real = motionsynth.load(real_ptd)
+    rows = calibration_table([real], SyntheticSpec(actions=("walk",), affects=("neutral",)), progress=False)
+    outside = [(r["measure"], r["real"], r["synthetic_min"], r["synthetic_max"]) for r in rows if not r["contained"]]
+    assert not outside
+    assert len(rows) == 14
+
+
+def test_ptd_tree_reads_back_identically(tmp_path):
+    spec = SyntheticSpec(subjects=2, repetitions=1, walks=1, walk_seconds=8.0)
+    count = write_synthetic_tree(spec, tmp_path / "lib", progress=False, workers=1)
+    assert count == 2 * 4 * 4 and (tmp_path / "lib" / "synthetic.json").is_file()
+    back = read_library(tmp_path / "lib", progress=False)
+    assert not back.skipped and len(back.motions) == count
+    memory = {
+        (m.subject, m.labels["action"], m.labels["affect"]): m
+        for m in load_synthetic(spec, cache=False, progress=False, workers=1)
+    }
+    for m in back.motions:
+        original = memory[(m.subject, m.labels["action"], m.labels["affect"])]
+        assert m.metadata["synthetic"] and m.labels == original.labels
+        np.testing.assert_array_equal(m.positions, original.positions)
+        assert format_ptd(m) == format_ptd(original)
+        np.testing.assert_array_equal(
+            m.gaps if m.gaps is not None else 0, original.gaps if original.gaps is not None else 0
+        )
+
+
+def test_spec_spelling_and_errors(tmp_path, monkeypatch):
+    assert parse_spec("subjects=3,seed=2,actions=walk+knock") == SyntheticSpec(
+        subjects=3, seed=2, actions=("walk", "knock")
+    )
+    with pytest.raises(ConfigError, match="valid keys: subjects, seed"):
+        parse_spec("subject=3")
+    with pytest.raises(ConfigError, match="unknown synthetic action jump"):
+        parse_spec("actions=jump")
+    with pytest.raises(ConfigError, match="must be a number"):
+        parse_spec("seed=x")
+    monkeypatch.setenv("MOTIONSYNTH_CACHE", str(tmp_path))
+    first = motionsynth.load_many("synthetic:subjects=1,repetitions=1,walks=1,walk_seconds=6")
+    assert len(list(tmp_path.glob("synthetic-*.npz"))) == 1
+    again = motionsynth.load_many("synthetic:subjects=1,repetitions=1,walks=1,walk_seconds=6")
+    np.testing.assert_array_equal(first[3].positions, again[3].positions)
