@@ -4,7 +4,20 @@ import ast
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "motionsynth"
-LAYERS = ["core", "formats", "data", "models", "training", "generation", "evaluation", "viz", "export", "api", "cli"]
+LAYERS = [
+    "core",
+    "formats",
+    "data",
+    "models",
+    "training",
+    "generation",
+    "evaluation",
+    "viz",
+    "export",
+    "workflows",
+    "api",
+    "cli",
+]
 PURE = {"models": {"core"}}  # models are pure modules: nothing of files, data sets or devices
 
 

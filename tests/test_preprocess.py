@@ -101,10 +101,11 @@ def test_windows_count_and_too_short():
 
 def test_normaliser_round_trip_and_checks(tmp_path, rng):
     data = rng.normal(3.0, 2.0, size=(20, 125, 15, 3)).astype(np.float32)
-    data[..., 0, 0] = 1.0  # a constant channel is left unscaled
+    data[..., 0, 0] = 1.0  # a constant channel is scaled as if its spread were 1 mm
     norm = Normaliser.fit(data)
     z = norm.transform(data)
     assert abs(z.reshape(-1, 45).mean(0)).max() < 1e-4 and abs(z.reshape(-1, 45)[:, 1:].std(0) - 1).max() < 1e-3
+    assert norm.std[0] == np.float32(1e-3) and np.allclose(norm.transform(data + 0.002)[..., 0, 0], 2.0, atol=1e-3)
     np.testing.assert_allclose(norm.inverse(z), data, atol=1e-4)
     np.testing.assert_allclose(norm.transform(data.reshape(20, 125, 45)), z.reshape(20, 125, 45), atol=1e-6)
     norm.save(tmp_path / "n.json")

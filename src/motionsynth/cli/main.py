@@ -14,6 +14,8 @@ from collections.abc import Sequence
 
 from motionsynth import __version__
 from motionsynth.cli import data as data_commands
+from motionsynth.cli import quickstart as quickstart_commands
+from motionsynth.cli import train as train_commands
 from motionsynth.core.errors import MotionsynthError
 
 EXIT_USER_ERROR = 2
@@ -28,6 +30,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"motionsynth {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     data_commands.register(commands)
+    train_commands.register(commands)
+    quickstart_commands.register(commands)
     return parser
 
 

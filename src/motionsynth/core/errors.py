@@ -31,3 +31,19 @@ class LabelError(MotionsynthError):
 
 class ConfigError(MotionsynthError):
     """A configuration key or value that is unknown or has the wrong type."""
+
+
+class ShapeError(MotionsynthError, ValueError):
+    """A tensor or array of the wrong shape reached a model or a loss; names both shapes."""
+
+
+class TrainingError(MotionsynthError):
+    """Training cannot go on (non-finite loss, data too small for the batch); says why."""
+
+
+def check_shape(name: str, tensor, expected: tuple) -> None:
+    """Raise :class:`ShapeError` unless ``tensor.shape`` matches ``expected`` (None = any)."""
+    shape = tuple(tensor.shape)
+    if len(shape) != len(expected) or any(e is not None and e != s for e, s in zip(expected, shape)):
+        wanted = "(" + ", ".join("*" if e is None else str(e) for e in expected) + ")"
+        raise ShapeError(f"{name} must have shape {wanted}, got {shape}")

@@ -120,3 +120,34 @@ class PairDataset(Dataset):
             "offset": offset,
             "subject": self.subjects[window],
         }
+
+
+def pose_sequences_to_motions(
+    sequences: np.ndarray,
+    normaliser,
+    skeleton,
+    *,
+    fps: float | Sequence[float],
+    labels: Sequence[Mapping[str, str]],
+    source: str = "generated",
+    metadata: Mapping | None = None,
+    subjects: Sequence[str | None] | None = None,
+) -> list:
+    """Normalised (N, T, C) pose sequences back to Motions in metres (canonical frame)."""
+    from motionsynth.core.motion import Motion
+
+    sequences = np.asarray(sequences, dtype=np.float32)
+    positions = normaliser.inverse(sequences).reshape(sequences.shape[0], sequences.shape[1], -1, 3)
+    rates = [fps] * len(positions) if np.isscalar(fps) else list(fps)
+    return [
+        Motion(
+            positions=p,
+            fps=float(rate),
+            skeleton=skeleton,
+            labels=dict(label),
+            subject=None if subjects is None else subjects[i],
+            source=source,
+            metadata=dict(metadata or {}),
+        )
+        for i, (p, rate, label) in enumerate(zip(positions, rates, labels))
+    ]

@@ -11,7 +11,9 @@ import numpy as np
 from motionsynth.core.atomic import write_bytes_atomic
 from motionsynth.core.errors import DataError, MotionFormatError
 
-MIN_STD = 1e-6  # a channel flatter than this is left unscaled instead of divided by ~0
+# Channels flatter than 1 mm (the canonical pelvis x and y are exactly 0) are scaled as if
+# their spread were 1 mm: a unit error in normalised space then costs 1 mm in metres, not 1 m.
+MIN_STD = 1e-3
 
 
 @dataclass(frozen=True)
@@ -33,7 +35,7 @@ class Normaliser:
             else data.reshape(-1, data.shape[-1])
         )
         std = flat.std(axis=0)
-        return cls(mean=flat.mean(axis=0).astype(np.float32), std=np.where(std < MIN_STD, 1.0, std).astype(np.float32))
+        return cls(mean=flat.mean(axis=0).astype(np.float32), std=np.maximum(std, MIN_STD).astype(np.float32))
 
     @property
     def channels(self) -> int:

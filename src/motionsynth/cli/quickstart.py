@@ -1,0 +1,38 @@
+"""``motionsynth quickstart``: the main job on the built-in synthetic data."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser(
+        "quickstart",
+        help="synthesise data, train the Attention WGAN-GP on the CPU, generate and check samples",
+        description="The main job on a fresh install: build the built-in SYNTHETIC library, prepare it (6 subjects held out), "
+        "train the Attention WGAN-GP with the CPU-sized quickstart preset, generate samples of every action from held-out "
+        "subjects' seeds, and check them. Writes DIR/prepared, DIR/runs/NNNNN-quickstart, DIR/samples.npz, DIR/quickstart.json.",
+    )
+    parser.add_argument(
+        "--out", type=Path, default=Path("quickstart"), help="folder for everything (default ./quickstart)"
+    )
+    parser.add_argument(
+        "--iterations", type=int, help="Algorithm 1 iterations (default: the preset's); fewer for a smoke test"
+    )
+    parser.add_argument("--config", default="quickstart", help="preset or TOML file (default quickstart)")
+    parser.set_defaults(handler=run_quickstart)
+
+
+def run_quickstart(args: argparse.Namespace) -> int:
+    from motionsynth.workflows.quickstart import quickstart
+
+    report = quickstart(args.out, iterations=args.iterations, config=args.config)
+    print("data: " + report["data"])
+    print(f"run: {report['run']}\nsamples: {report['samples']}")
+    for name, value in report["summary"].items():
+        print(f"  {name}: {value:.4g}")
+    for name, ok in report["checks"].items():
+        print(f"  {'PASS' if ok else 'FAIL'} {name}")
+    print(f"report: {args.out / 'quickstart.json'}")
+    return 0 if report["all_checks_pass"] else 1

@@ -1,0 +1,1 @@
+"""Metrics and protocols for judging generated motion."""

@@ -1,0 +1,32 @@
+"""Pure networks: they know tensor shapes, nothing of files, devices or data sets.
+
+Tensors are (B, T, C) with C = 3J pose channels (docs/conventions.md); controls are (B, Y).
+"""
+
+from motionsynth.models.attention import SelfAttention1d
+from motionsynth.models.classifier import ControlClassifier
+from motionsynth.models.config import ModelConfig
+from motionsynth.models.critic import Critic
+from motionsynth.models.generator import AttentionGenerator
+from motionsynth.models.lstm import LSTMGenerator
+from motionsynth.models.rollout import rollout
+
+__all__ = [
+    "AttentionGenerator",
+    "ControlClassifier",
+    "Critic",
+    "LSTMGenerator",
+    "ModelConfig",
+    "SelfAttention1d",
+    "build_generator",
+    "rollout",
+]
+
+
+def build_generator(config: ModelConfig):
+    """The generator a config names: ``"attention"`` (the paper's) or ``"lstm"`` (baseline)."""
+    if config.kind == "attention":
+        return AttentionGenerator(config)
+    if config.kind == "lstm":
+        return LSTMGenerator(config)
+    raise ValueError(f"unknown generator kind {config.kind!r}; valid: attention, lstm")

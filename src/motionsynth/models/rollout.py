@@ -1,0 +1,30 @@
+"""Autoregression: the generator's own output becomes its next seed."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import torch
+from torch import nn
+
+
+def rollout(
+    generator: nn.Module,
+    seed: torch.Tensor,
+    control: torch.Tensor,
+    steps: int,
+    noise: Callable[[int], torch.Tensor | None] | None = None,
+) -> torch.Tensor:
+    """Continue ``seed`` (B, P, C) for ``steps`` generator calls; returns (B, steps * F, C).
+
+    Each call's input is the last P frames so far (seed, then generated), so a rollout equals
+    the same calls made one at a time. ``noise(step)`` gives each call's noise (or None).
+    """
+    prior_frames = generator.config.prior
+    history = seed
+    pieces = []
+    for step in range(steps):
+        future = generator(history[:, -prior_frames:], control, None if noise is None else noise(step))
+        pieces.append(future)
+        history = torch.cat([history[:, -prior_frames:], future], dim=1)
+    return torch.cat(pieces, dim=1)

@@ -1,0 +1,206 @@
+"""Run configuration: frozen, typed dataclasses loaded from TOML with dotted overrides.
+
+``Config.from_toml(path, overrides=["train.iterations=100"])``. Unknown keys are rejected
+with the list of valid ones; values are checked against the field's type. The resolved
+config is written to the run folder and embedded in every checkpoint.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any, get_type_hints
+
+from motionsynth.core.errors import ConfigError
+from motionsynth.models.config import ModelConfig
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+
+@dataclass(frozen=True)
+class LossConfig:
+    """Weights of the loss terms (Eqs. 6-11); a weight of 0 switches a term off (ablations)."""
+
+    gradient_penalty: float = 10.0
+    skeleton: float = 1.0
+    blend: float = 1.0
+    classification: float = 1.0
+    skeleton_form: str = "length"  # "length" (default, NOTES.md point 3), "relative", or "vector" (Eq. 9 literally)
+
+    def __post_init__(self) -> None:
+        if self.skeleton_form not in ("length", "relative", "vector"):
+            raise ConfigError(
+                f"loss.skeleton_form must be 'length', 'relative' or 'vector', got {self.skeleton_form!r}"
+            )
+        if min(self.gradient_penalty, self.skeleton, self.blend, self.classification) < 0:
+            raise ConfigError("loss weights must not be negative")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Algorithm 1's numbers (paper defaults) and the run's bookkeeping."""
+
+    iterations: int = 20000
+    batch_size: int = 64
+    n_critic: int = 6
+    n_generator: int = 2
+    lr: float = 0.005
+    beta1: float = 0.0
+    beta2: float = 0.9
+    seed: int = 0
+    log_every: int = 10
+    checkpoint_every: int = 500
+    sample_every: int = 1000
+    keep_checkpoints: int = 3
+    device: str = "auto"
+    tensorboard: bool = False
+    threads: int = 0  # torch CPU threads; 0 leaves torch's default
+    ema: float = 0.0  # decay of an exponential moving average of the generator's weights; 0 = off
+
+    def __post_init__(self) -> None:
+        for name in (
+            "iterations",
+            "batch_size",
+            "n_critic",
+            "n_generator",
+            "log_every",
+            "checkpoint_every",
+            "sample_every",
+            "keep_checkpoints",
+        ):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"train.{name} must be at least 1, got {getattr(self, name)}")
+        if not self.lr > 0:
+            raise ConfigError(f"train.lr must be positive, got {self.lr}")
+        if not 0.0 <= self.ema < 1.0:
+            raise ConfigError(f"train.ema must be in [0, 1), got {self.ema}")
+
+
+@dataclass(frozen=True)
+class DataConfig:
+    """Which labels condition the model and how training pairs are cut from windows."""
+
+    control: tuple[str, ...] = ("action",)
+    pair_stride: int = 5
+
+    def __post_init__(self) -> None:
+        if not self.control:
+            raise ConfigError("data.control needs at least one label field, e.g. ['action']")
+        if self.pair_stride < 1:
+            raise ConfigError(f"data.pair_stride must be at least 1, got {self.pair_stride}")
+
+
+@dataclass(frozen=True)
+class Config:
+    name: str = "run"
+    model: ModelConfig = field(default_factory=ModelConfig)
+    loss: LossConfig = field(default_factory=LossConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
+    data: DataConfig = field(default_factory=DataConfig)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Config:
+        return _build(cls, data, "")
+
+    @classmethod
+    def from_toml(cls, path: str | Path, overrides: list[str] = ()) -> Config:
+        data = _read_toml(path)
+        for item in overrides:
+            _apply_override(data, item)
+        return cls.from_dict(data)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2)
+
+    def with_data_shape(self, channels: int, control: int) -> Config:
+        return replace(self, model=replace(self.model, channels=channels, control=control))
+
+
+PRESETS = ("paper", "quickstart", "lstm", "smoke")
+
+
+def _read_toml(path: str | Path) -> dict:
+    """A TOML file, or a preset shipped with the package (paper, quickstart, lstm, smoke)."""
+    path = Path(path)
+    if path.is_file():
+        text = path.read_text()
+    elif path.stem in PRESETS and not path.exists():
+        text = resources.files("motionsynth.configs").joinpath(f"{path.stem}.toml").read_text()
+    else:
+        raise ConfigError(f"config {path} does not exist; give a TOML file or a preset: {', '.join(PRESETS)}")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"{path}: not valid TOML ({error})") from None
+
+
+def _apply_override(data: dict, item: str) -> None:
+    """``section.key=value``; the value is TOML (``true``, ``0.5``, ``'x'``) or a bare string."""
+    key, sep, raw = item.partition("=")
+    if not sep or not key.strip():
+        raise ConfigError(f"--set expects key=value, got {item!r}")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    target = data
+    parts = key.strip().split(".")
+    for part in parts[:-1]:
+        target = target.setdefault(part, {})
+        if not isinstance(target, dict):
+            raise ConfigError(f"--set {key}: {part} is not a section")
+    target[parts[-1]] = value
+
+
+def _build(kind: type, data: dict, prefix: str):
+    if not isinstance(data, dict):
+        raise ConfigError(f"{prefix.rstrip('.') or 'config'} must be a table")
+    hints = get_type_hints(kind)
+    names = [f.name for f in fields(kind)]
+    unknown = [k for k in data if k not in names]
+    if unknown:
+        raise ConfigError(
+            f"unknown config key {prefix}{unknown[0]}; valid keys here: {', '.join(prefix + n for n in names)}"
+        )
+    values = {}
+    for name, raw in data.items():
+        hint = hints[name]
+        if is_dataclass(hint):
+            values[name] = _build(hint, raw, f"{prefix}{name}.")
+        else:
+            values[name] = _coerce(raw, hint, f"{prefix}{name}")
+    try:
+        return kind(**values)
+    except TypeError as error:
+        raise ConfigError(f"{prefix or 'config'}: {error}") from None
+
+
+def _coerce(value: Any, hint: Any, key: str) -> Any:
+    if hint is bool:
+        if isinstance(value, bool):
+            return value
+    elif hint is int:
+        if isinstance(value, int) and not isinstance(value, bool):
+            return value
+    elif hint is float:
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            return float(value)
+    elif hint is str:
+        if isinstance(value, str):
+            return value
+    elif getattr(hint, "__origin__", None) is tuple:
+        if isinstance(value, str):
+            value = [v.strip() for v in value.split(",") if v.strip()]
+        if isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value):
+            return tuple(value)
+    name = getattr(hint, "__name__", str(hint))
+    raise ConfigError(f"config key {key} must be {name}, got {value!r}")

@@ -1,0 +1,100 @@
+"""The paper's loss terms as plain functions (equation numbers of seed-paper.txt).
+
+Shapes: motions (B, T, C) with C = 3J; positions for the skeleton loss (B, T, J, 3) metres.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+
+import torch
+import torch.nn.functional as F
+
+from motionsynth.core.errors import check_shape
+
+
+def critic_loss(
+    real_scores: torch.Tensor, fake_scores: torch.Tensor, penalty: torch.Tensor, weight: float
+) -> torch.Tensor:
+    """Eq. 6 with the standard WGAN-GP sign (NOTES.md point 2): E[D(f)] - E[D(r)] + lambda * L_gp."""
+    return fake_scores.mean() - real_scores.mean() + weight * penalty
+
+
+def interpolate(real: torch.Tensor, fake: torch.Tensor, epsilon: torch.Tensor) -> torch.Tensor:
+    """Alg. 1 line 7 as corrected (NOTES.md point 1): m_hat = eps * r + (1 - eps) * f, one eps per sample."""
+    check_shape("epsilon", epsilon, (real.shape[0],))
+    e = epsilon.view(-1, *([1] * (real.dim() - 1)))
+    return e * real + (1 - e) * fake
+
+
+def gradient_penalty(critic: Callable[[torch.Tensor], torch.Tensor], interpolated: torch.Tensor) -> torch.Tensor:
+    """Eq. 7: E[(||grad_m_hat D(m_hat)||_2 - 1)^2], differentiable (create_graph) for the critic step."""
+    interpolated = interpolated.detach().requires_grad_(True)
+    return penalty_from_scores(critic(interpolated), interpolated)
+
+
+def penalty_from_scores(scores: torch.Tensor, interpolated: torch.Tensor) -> torch.Tensor:
+    """Eq. 7 from scores the critic already gave ``interpolated`` (which must require grad)."""
+    (gradient,) = torch.autograd.grad(scores.sum(), interpolated, create_graph=True)
+    return ((gradient.flatten(1).norm(2, dim=1) - 1.0) ** 2).mean()
+
+
+def generator_adversarial_loss(fake_scores: torch.Tensor) -> torch.Tensor:
+    """First term of Eq. 8: -E[D(f)]."""
+    return -fake_scores.mean()
+
+
+def bone_vectors(positions: torch.Tensor, bones: Sequence[tuple[int, int]]) -> torch.Tensor:
+    """(..., J, 3) -> (..., S, 3): child minus parent for each bone s = (i, j)."""
+    parents = torch.tensor([a for a, _ in bones], device=positions.device)
+    children = torch.tensor([b for _, b in bones], device=positions.device)
+    return positions[..., children, :] - positions[..., parents, :]
+
+
+def skeleton_loss(
+    reference: torch.Tensor, future: torch.Tensor, bones: Sequence[tuple[int, int]], form: str = "length"
+) -> torch.Tensor:
+    """Eq. 9: (1/T) sum_s sum_t of the bone difference between reference frame x_0 and z_t.
+
+    Args:
+        reference: (B, J, 3) the first frame of the real seed, metres.
+        future: (B, T, J, 3) generated frames, metres.
+        form: ``"length"`` compares bone lengths |len(x_0^s) - len(z_t^s)| (the text's stated
+            purpose, our default, NOTES.md point 3); ``"relative"`` divides each bone's
+            difference by its reference length, so short bones count as much as long ones;
+            ``"vector"`` is Eq. 9 literally, ||x_0^s - z_t^s||, which also penalises every limb
+            rotation.
+    Returns:
+        scalar, averaged over the batch.
+    """
+    check_shape("skeleton reference", reference, (future.shape[0], future.shape[2], 3))
+    ref = bone_vectors(reference, bones)[:, None]  # (B, 1, S, 3)
+    gen = bone_vectors(future, bones)  # (B, T, S, 3)
+    if form == "length":
+        difference = (ref.norm(dim=-1) - gen.norm(dim=-1)).abs()
+    elif form == "relative":
+        difference = (ref.norm(dim=-1) - gen.norm(dim=-1)).abs() / ref.norm(dim=-1).clamp_min(1e-6)
+    elif form == "vector":
+        difference = (ref - gen).norm(dim=-1)
+    else:
+        raise ValueError(f"unknown skeleton loss form {form!r}; valid: length, relative, vector")
+    return difference.sum(dim=-1).mean()
+
+
+def blend_loss(prior: torch.Tensor, future: torch.Tensor) -> torch.Tensor:
+    """Eq. 10: E[||x_T - z_0||^2], the last prior frame against the first generated frame."""
+    return (prior[:, -1] - future[:, 0]).pow(2).sum(dim=-1).mean()
+
+
+def classification_loss(logits: torch.Tensor, control: torch.Tensor, fields: Mapping[str, slice]) -> torch.Tensor:
+    """Eq. 11: cross-entropy of the control label, summed over the control vector's fields."""
+    check_shape("logits", logits, tuple(control.shape))
+    return sum(F.cross_entropy(logits[:, block], control[:, block].argmax(dim=-1)) for block in fields.values())
+
+
+def classification_accuracy(logits: torch.Tensor, control: torch.Tensor, fields: Mapping[str, slice]) -> float:
+    """Fraction of samples whose every field is predicted right."""
+    right = torch.ones(logits.shape[0], dtype=torch.bool, device=logits.device)
+    for block in fields.values():
+        right &= logits[:, block].argmax(-1) == control[:, block].argmax(-1)
+    return float(right.float().mean())

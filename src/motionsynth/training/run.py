@@ -1,0 +1,298 @@
+"""Run folders: numbered, holding the resolved config, normaliser, stats and checkpoints.
+
+```
+RUNS/00003-paper/
+  config.json        resolved config (written before training starts)
+  normaliser.json    the prepared data's normaliser (fitted on its training split)
+  control.json       label fields and vocabularies of the control vector
+  data.json          where the training data came from (manifest summary)
+  stats.jsonl        one JSON object per logged iteration, append-only
+  checkpoints/checkpoint-<step>.pt
+  samples/samples-<step>.npz
+```
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import time
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.distributed as dist
+from tqdm import tqdm
+
+from motionsynth.core.atomic import write_bytes_atomic
+from motionsynth.core.errors import MotionsynthError
+from motionsynth.core.skeleton import Skeleton
+from motionsynth.data.dataset import ControlSpec, pose_sequences_to_motions
+from motionsynth.data.normalise import Normaliser
+from motionsynth.data.prepare import PreparedData, load_prepared
+from motionsynth.formats.npz import write_npz
+from motionsynth.models import rollout
+from motionsynth.training.checkpoint import checkpoints, latest_checkpoint, load_checkpoint, save_checkpoint
+from motionsynth.training.config import Config
+from motionsynth.training.distributed import Context, setup
+from motionsynth.training.source import PairSource
+from motionsynth.training.trainers import AdversarialTrainer, SupervisedTrainer, Trainer
+
+SAMPLE_STEPS = 4  # generator calls per sample: 25 seed + 4 x 25 = 125 frames, as the paper
+
+
+@dataclass
+class Session:
+    config: Config
+    data: PreparedData
+    spec: ControlSpec
+    source: PairSource
+    trainer: Trainer
+    context: Context
+
+
+def new_run_dir(root: Path, name: str) -> Path:
+    """``root/NNNNN-name`` with the next free number."""
+    root.mkdir(parents=True, exist_ok=True)
+    numbers = [int(m.group(1)) for p in root.iterdir() if (m := re.match(r"^(\d{5})-", p.name))]
+    run = root / f"{max(numbers, default=-1) + 1:05d}-{re.sub(r'[^A-Za-z0-9_.-]', '_', name)}"
+    run.mkdir()
+    return run
+
+
+def _session(config: Config, data_path: Path, context: Context) -> Session:
+    data = load_prepared(data_path)
+    spec = data.control_spec(config.data.control)
+    config = config.with_data_shape(channels=data.windows.shape[2] * 3, control=spec.size)
+    source = PairSource(
+        data,
+        spec,
+        split="train",
+        prior=config.model.prior,
+        future=config.model.future,
+        pair_stride=config.data.pair_stride,
+        device=context.device,
+    )
+    if config.model.kind == "lstm":
+        trainer: Trainer = SupervisedTrainer(config, source, context)
+    else:
+        trainer = AdversarialTrainer(
+            config, source, context, bones=data.skeleton.bones,
+            mean=torch.from_numpy(data.normaliser.mean), std=torch.from_numpy(data.normaliser.std), fields=spec.slices(),
+        )  # fmt: skip
+    return Session(config, data, spec, source, trainer, context)
+
+
+def _write_run_files(run: Path, session: Session, data_path: Path) -> None:
+    write_bytes_atomic(run / "config.json", session.config.to_json().encode())
+    session.data.normaliser.save(run / "normaliser.json")
+    write_bytes_atomic(run / "control.json", json.dumps(session.spec.to_dict(), indent=2).encode())
+    manifest = session.data.manifest
+    info = {k: manifest.get(k) for k in ("source", "data_source", "test_subjects", "counts", "options")}
+    write_bytes_atomic(run / "data.json", json.dumps({"prepared": str(data_path), **info}, indent=2).encode())
+
+
+def _payload(session: Session, step: int) -> dict:
+    return {
+        "step": step,
+        "kind": session.trainer.kind,
+        "config": session.config.to_dict(),
+        "control": session.spec.to_dict(),
+        "skeleton": session.data.skeleton.to_dict(),
+        "normaliser": {
+            "mean": torch.from_numpy(session.data.normaliser.mean),
+            "std": torch.from_numpy(session.data.normaliser.std),
+        },
+        "trainer": session.trainer.state_dict(),
+    }
+
+
+def _broadcast(value):
+    if dist.is_initialized():
+        holder = [value]
+        dist.broadcast_object_list(holder, src=0)
+        return holder[0]
+    return value
+
+
+def train(config: Config, data_path: str | Path, out_root: str | Path, *, progress: bool = True) -> Path:
+    """Train from scratch into a new numbered run folder under ``out_root``; returns it."""
+    context = setup(config.train.device)
+    if config.train.threads:
+        torch.set_num_threads(config.train.threads)
+    torch.manual_seed(config.train.seed)
+    session = _session(config, Path(data_path), context)
+    run = None
+    if context.main:
+        run = new_run_dir(Path(out_root), session.config.name)
+        _write_run_files(run, session, Path(data_path))
+    run = Path(_broadcast(str(run) if run else None))
+    _loop(session, run, start=0, progress=progress)
+    return run
+
+
+def resume(run: str | Path, *, iterations: int | None = None, progress: bool = True) -> Path:
+    """Continue a run from its latest checkpoint (optionally to a new iteration count)."""
+    run = Path(run)
+    if not (run / "config.json").is_file():
+        raise MotionsynthError(f"{run} is not a run folder (no config.json)")
+    config = Config.from_dict(json.loads((run / "config.json").read_text()))
+    if iterations is not None:
+        from dataclasses import replace
+
+        config = replace(config, train=replace(config.train, iterations=iterations))
+    context = setup(config.train.device)
+    if config.train.threads:
+        torch.set_num_threads(config.train.threads)
+    data_path = Path(json.loads((run / "data.json").read_text())["prepared"])
+    session = _session(config, data_path, context)
+    payload = load_checkpoint(latest_checkpoint(run))
+    session.trainer.load_state_dict(payload["trainer"])
+    step = int(payload["step"])
+    if context.main:
+        _truncate_stats(run / "stats.jsonl", step)
+        write_bytes_atomic(run / "config.json", session.config.to_json().encode())
+    _loop(session, run, start=step, progress=progress)
+    return run
+
+
+def _truncate_stats(path: Path, step: int) -> None:
+    """Drop stats lines logged after the checkpoint we resume from (they will be redone)."""
+    if not path.is_file():
+        return
+    kept = [line for line in path.read_text().splitlines() if line.strip() and _line_step(line) <= step]
+    write_bytes_atomic(path, ("\n".join(kept) + "\n" if kept else "").encode())
+
+
+def _line_step(line: str) -> int:
+    try:
+        return int(json.loads(line)["iteration"])
+    except (ValueError, KeyError, TypeError):
+        return 10**12  # a torn last line: drop it
+
+
+def _loop(session: Session, run: Path, start: int, progress: bool) -> None:
+    config, trainer, context = session.config, session.trainer, session.context
+    t = config.train
+    writer = _tensorboard(run) if context.main and t.tensorboard else None
+    bar = tqdm(
+        total=t.iterations,
+        initial=start,
+        desc=f"training {run.name}",
+        unit="it",
+        disable=not (progress and context.main) or None,
+        dynamic_ncols=True,
+    )
+    window: dict[str, list[float]] = defaultdict(list)
+    clock, since = time.perf_counter(), start
+    try:
+        for iteration in range(start, t.iterations):
+            step = iteration + 1
+            stats = trainer.iteration(iteration, norms=step % t.log_every == 0)
+            for k, v in stats.items():
+                window[k].append(v)
+            bar.update()
+            if context.main and step % t.log_every == 0:
+                now = time.perf_counter()
+                line = {
+                    "iteration": step,
+                    "time": time.time(),
+                    "iterations_per_second": (step - since) / (now - clock),
+                    "world_size": context.world,
+                }
+                line.update({k: float(np.mean(v)) for k, v in window.items()})
+                line.update(trainer.gammas())
+                line.update({f"seconds/{k}": v for k, v in trainer.phase_seconds.items()})
+                _append(run / "stats.jsonl", line)
+                if writer is not None:
+                    for k, v in line.items():
+                        if k not in ("iteration", "time"):
+                            writer.add_scalar(k, v, step)
+                bar.set_postfix(_postfix(line))
+                window.clear()
+                clock, since = now, step
+            if context.main and (step % t.checkpoint_every == 0 or step == t.iterations):
+                save_checkpoint(_payload(session, step), run / "checkpoints" / f"checkpoint-{step}.pt")
+                for old in checkpoints(run)[: -t.keep_checkpoints]:
+                    old.unlink()
+            if context.main and (step % t.sample_every == 0 or step == t.iterations):
+                write_samples(session, run / "samples" / f"samples-{step}.npz", step)
+    finally:
+        bar.close()
+        if writer is not None:
+            writer.close()
+
+
+def _postfix(line: dict) -> dict:
+    keys = {"critic/wasserstein": "W", "generator/loss": "G", "classifier/accuracy_real": "acc", "generator/mse": "mse"}
+    return {short: f"{line[k]:.3g}" for k, short in keys.items() if k in line}
+
+
+def _append(path: Path, line: dict) -> None:
+    with path.open("a") as stream:
+        stream.write(json.dumps(line) + "\n")
+        stream.flush()
+
+
+def _tensorboard(run: Path):
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError:
+        raise MotionsynthError(
+            "train.tensorboard = true needs the tensorboard package: pip install tensorboard"
+        ) from None
+    return SummaryWriter(str(run / "tensorboard"))
+
+
+def sample_seeds(source: PairSource, spec: ControlSpec) -> list[int]:
+    """One training window per value of the first control field (the first such window)."""
+    field = spec.fields[0]
+    values = source.labels[field]
+    return [int(np.flatnonzero(values == v)[0]) for v in spec.vocab[field] if (values == v).any()]
+
+
+def write_samples(session: Session, path: Path, step: int) -> None:
+    """Roll the generator out from fixed seeds (one per label value) and save NPZ motions."""
+    source, spec = session.source, session.spec
+    windows = sample_seeds(source, spec)
+    generator = session.trainer.sampling_generator()
+    prior = source.windows[windows, : session.config.model.prior]
+    control = source.controls[windows]
+    noise = torch.Generator().manual_seed(1234)
+    size = session.config.model.noise if session.config.model.kind != "lstm" else 0
+    was_training = generator.training
+    generator.eval()
+    with torch.no_grad():
+        future = rollout(
+            generator,
+            prior,
+            control,
+            SAMPLE_STEPS,
+            (lambda _: torch.randn(len(windows), size, generator=noise).to(prior.device)) if size else None,
+        )
+    generator.train(was_training)
+    sequences = torch.cat([prior, future], 1).cpu().numpy()
+    labels = [{f: str(source.labels[f][w]) for f in source.labels} for w in windows]
+    motions = pose_sequences_to_motions(
+        sequences, session.data.normaliser, session.data.skeleton, fps=[float(source.fps[w]) for w in windows], labels=labels,
+        metadata={"run": path.parents[1].name, "step": step, "model": session.config.model.kind, "seed_frames": session.config.model.prior},
+    )  # fmt: skip
+    path.parent.mkdir(exist_ok=True)
+    write_npz(motions, path)
+
+
+def read_run(run: str | Path, step: int | None = None) -> tuple[Config, Normaliser, ControlSpec, Skeleton, dict]:
+    """Everything generation needs from a run, from one checkpoint alone (default: the latest)."""
+    path = latest_checkpoint(run) if step is None else Path(run) / "checkpoints" / f"checkpoint-{step}.pt"
+    payload = load_checkpoint(path)
+    config = Config.from_dict(payload["config"])
+    normaliser = Normaliser(mean=payload["normaliser"]["mean"].numpy(), std=payload["normaliser"]["std"].numpy())
+    return (
+        config,
+        normaliser,
+        ControlSpec.from_dict(payload["control"]),
+        Skeleton.from_dict(payload["skeleton"]),
+        payload,
+    )

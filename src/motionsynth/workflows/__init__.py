@@ -1,0 +1,1 @@
+"""End-to-end jobs that wire data, training, generation and evaluation together."""

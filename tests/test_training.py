@@ -1,0 +1,246 @@
+import json
+import os
+import pickle
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+from motionsynth import ConfigError, MotionsynthError
+from motionsynth.core.errors import TrainingError
+from motionsynth.data.prepare import PrepareOptions, prepare, save_prepared
+from motionsynth.training import losses
+from motionsynth.training.checkpoint import checkpoints, latest_checkpoint, load_checkpoint
+from motionsynth.training.config import Config
+from motionsynth.training.run import resume, train
+from tests.helpers import recording
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def prepared(tmp_path_factory):
+    motions = [
+        recording(a, f, s) for s in range(4) for a in ("walk", "knock", "lift", "throw") for f in ("neutral", "sad")
+    ]
+    data = prepare(motions, PrepareOptions(test_subjects=(motions[-1].subject,)), progress=False)
+    return save_prepared(data, tmp_path_factory.mktemp("data") / "prepared")
+
+
+def smoke(*overrides: str) -> Config:
+    return Config.from_toml("smoke", list(overrides))
+
+
+def cli(*args, **kwargs):
+    env = dict(os.environ, PYTHONPATH=str(REPO / "src"))
+    return subprocess.run(
+        [sys.executable, "-m", "motionsynth", *args], capture_output=True, text=True, env=env, timeout=600, **kwargs
+    )
+
+
+def test_run_folder_contents(prepared, tmp_path):
+    run = train(smoke(), prepared, tmp_path, progress=False)
+    assert run.name == "00000-smoke"
+    for name in ("config.json", "normaliser.json", "control.json", "data.json", "stats.jsonl"):
+        assert (run / name).is_file(), name
+    lines = [json.loads(line) for line in (run / "stats.jsonl").read_text().splitlines()]
+    assert [line["iteration"] for line in lines] == [1, 2, 3, 4]
+    for key in ("critic/loss", "critic/gradient_penalty", "critic/wasserstein", "classifier/accuracy_real", "generator/adversarial",
+                "generator/skeleton", "generator/blend", "generator/classification", "gamma/generator.attention",
+                "gamma/critic.attention", "grad_norm/generator", "grad_norm/critic", "iterations_per_second"):  # fmt: skip
+        assert key in lines[-1], key
+    assert [p.name for p in checkpoints(run)] == ["checkpoint-2.pt", "checkpoint-4.pt"]
+    payload = load_checkpoint(latest_checkpoint(run))
+    assert payload["step"] == 4 and payload["config"]["model"]["channels"] == 45 and "normaliser" in payload
+    assert set(payload["trainer"]["optimisers"]) == {"generator", "critic", "classifier"}
+    assert (run / "samples" / "samples-4.npz").is_file()
+    assert train(smoke(), prepared, tmp_path, progress=False).name == "00001-smoke"
+
+
+def test_each_network_changes_only_in_its_own_step(prepared):
+    from motionsynth.training.distributed import setup
+    from motionsynth.training.run import _session
+
+    session = _session(smoke(), prepared, setup("cpu"))
+    trainer = session.trainer
+    for step, owner in (
+        (trainer.critic_step, "critic"),
+        (trainer.classifier_step, "classifier"),
+        (trainer.generator_step, "generator"),
+    ):
+        before = {n: [p.detach().clone() for p in m.parameters()] for n, m in trainer.networks.items()}
+        step(0, False)
+        for name, network in trainer.networks.items():
+            changed = any(not torch.equal(a, b) for a, b in zip(before[name], network.parameters()))
+            assert changed == (name == owner), (owner, name)
+
+
+def test_resumed_run_reaches_the_same_weights(prepared, tmp_path):
+    whole = train(smoke("train.iterations=6"), prepared, tmp_path / "a", progress=False)
+    half = train(smoke("train.iterations=2"), prepared, tmp_path / "b", progress=False)
+    resume(half, iterations=6, progress=False)
+    a, b = load_checkpoint(latest_checkpoint(whole)), load_checkpoint(latest_checkpoint(half))
+    assert a["step"] == b["step"] == 6
+    for name, state in a["trainer"]["networks"].items():
+        for key, value in state.items():
+            assert torch.equal(value, b["trainer"]["networks"][name][key]), (name, key)
+    steps = [json.loads(line)["iteration"] for line in (half / "stats.jsonl").read_text().splitlines()]
+    assert steps == [1, 2, 3, 4, 5, 6]
+
+
+def test_generator_weight_average_is_kept_and_used_for_sampling(prepared, tmp_path):
+    from motionsynth.generation import Synthesizer
+
+    run = train(smoke("train.ema=0.5"), prepared, tmp_path, progress=False)
+    networks = load_checkpoint(latest_checkpoint(run))["trainer"]["networks"]
+    assert set(networks) == {"generator", "generator_ema", "critic", "classifier"}
+    key = next(k for k in networks["generator"] if k.endswith("weight"))
+    assert not torch.equal(networks["generator"][key], networks["generator_ema"][key])
+    synthesizer = Synthesizer.from_run(run)
+    assert torch.equal(synthesizer.generator.state_dict()[key], networks["generator_ema"][key])
+
+
+def test_lstm_baseline_trains_by_mean_squared_error(prepared, tmp_path):
+    run = train(smoke("model.kind='lstm'", "train.lr=0.001"), prepared, tmp_path, progress=False)
+    payload = load_checkpoint(latest_checkpoint(run))
+    assert payload["kind"] == "supervised" and set(payload["trainer"]["networks"]) == {"generator"}
+    assert "generator/mse" in json.loads((run / "stats.jsonl").read_text().splitlines()[-1])
+
+
+class Exploit:
+    def __reduce__(self):
+        return (os.system, (f"touch {MARKER}",))
+
+
+MARKER = Path("/tmp/motionsynth-exploit-marker")
+
+
+@pytest.mark.filterwarnings("ignore:Detected pickle protocol")
+def test_malicious_checkpoint_is_refused_and_nothing_runs(tmp_path):
+    MARKER.unlink(missing_ok=True)
+    path = tmp_path / "checkpoints" / "checkpoint-1.pt"
+    path.parent.mkdir()
+    torch.save({"format": "motionsynth-checkpoint", "version": 1, "payload": Exploit()}, path)
+    with pytest.raises(MotionsynthError, match="refusing to load"):
+        load_checkpoint(path)
+    assert not MARKER.exists()
+    raw = tmp_path / "raw.pt"
+    raw.write_bytes(pickle.dumps(Exploit()))
+    with pytest.raises(MotionsynthError):
+        load_checkpoint(raw)
+    assert not MARKER.exists()
+
+
+def test_corrupted_and_foreign_checkpoints(tmp_path):
+    good = tmp_path / "good.pt"
+    torch.save({"format": "motionsynth-checkpoint", "version": 1, "step": 1}, good)
+    truncated = tmp_path / "truncated.pt"
+    truncated.write_bytes(good.read_bytes()[:40])
+    with pytest.raises(MotionsynthError, match="corrupted or truncated"):
+        load_checkpoint(truncated)
+    foreign = tmp_path / "foreign.pt"
+    torch.save({"weights": torch.zeros(2)}, foreign)
+    with pytest.raises(MotionsynthError, match="not a motionsynth checkpoint"):
+        load_checkpoint(foreign)
+
+
+def test_kill_with_sigkill_then_resume_completes(prepared, tmp_path):
+    out = tmp_path / "runs"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "motionsynth", "train", "--config", "smoke", "--data", str(prepared), "--out", str(out),
+         "--set", "train.iterations=40", "--set", "train.checkpoint_every=2", "--set", "train.sample_every=1000"],
+        env=dict(os.environ, PYTHONPATH=str(REPO / "src")), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    deadline = time.time() + 120
+    while not list(out.glob("*/checkpoints/checkpoint-*.pt")) and time.time() < deadline and process.poll() is None:
+        time.sleep(0.05)
+    time.sleep(random.Random().uniform(0.0, 1.5))
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    (run,) = list(out.iterdir())
+    assert checkpoints(run), "killed before the first checkpoint"
+    result = cli("train", "--resume", str(run))
+    assert result.returncode == 0, result.stderr
+    payload = load_checkpoint(latest_checkpoint(run))
+    assert payload["step"] == 40
+    steps = [json.loads(line)["iteration"] for line in (run / "stats.jsonl").read_text().splitlines()]
+    assert steps == list(range(1, 41))
+
+
+def test_two_process_gloo_training(prepared, tmp_path):
+    result = subprocess.run(
+        [sys.executable, "-m", "torch.distributed.run", "--nproc-per-node", "2", "--master-port", str(29500 + random.Random().randint(0, 2000)),
+         "-m", "motionsynth", "train", "--config", "smoke", "--data", str(prepared), "--out", str(tmp_path), "--set", "train.device='cpu'"],
+        env=dict(os.environ, PYTHONPATH=str(REPO / "src"), OMP_NUM_THREADS="1"), capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    (run,) = list(tmp_path.iterdir())
+    payload = load_checkpoint(latest_checkpoint(run))
+    assert payload["step"] == 4
+    lines = [json.loads(line) for line in (run / "stats.jsonl").read_text().splitlines()]
+    assert len(lines) == 4 and lines[-1]["world_size"] == 2
+
+
+def test_non_finite_loss_stops_with_a_message_and_keeps_the_last_good_checkpoint(prepared, tmp_path, monkeypatch):
+    calls = {"n": 0}
+    real_blend = losses.blend_loss
+
+    def exploding(prior, future):
+        calls["n"] += 1
+        value = real_blend(prior, future)
+        return value * float("nan") if calls["n"] > 6 else value
+
+    monkeypatch.setattr(losses, "blend_loss", exploding)
+    with pytest.raises(TrainingError, match="the generator blend loss became nan at iteration 3"):
+        train(smoke("train.iterations=8"), prepared, tmp_path, progress=False)
+    (run,) = list(tmp_path.iterdir())
+    assert load_checkpoint(latest_checkpoint(run))["step"] == 2
+
+
+def test_config_errors():
+    with pytest.raises(ConfigError, match=r"unknown config key train.iteratons; valid keys here: train.iterations"):
+        Config.from_toml("smoke", ["train.iteratons=3"])
+    with pytest.raises(ConfigError, match="train.batch_size must be int, got 'big'"):
+        Config.from_toml("smoke", ["train.batch_size=big"])
+    with pytest.raises(ConfigError, match="preset"):
+        Config.from_toml("nope.toml")
+    with pytest.raises(ConfigError, match="skeleton_form"):
+        Config.from_toml("smoke", ["loss.skeleton_form='bones'"])
+    paper = Config.from_toml("paper")
+    assert (
+        paper.train.lr,
+        paper.train.beta1,
+        paper.train.beta2,
+        paper.train.n_critic,
+        paper.train.n_generator,
+        paper.loss.gradient_penalty,
+    ) == (0.005, 0.0, 0.9, 6, 2, 10.0)
+    assert Config.from_toml("smoke", ["data.control=action,affect"]).data.control == ("action", "affect")
+
+
+def test_data_too_small_for_the_batch(prepared, tmp_path):
+    with pytest.raises(TrainingError, match="a batch needs 100000"):
+        train(smoke("train.batch_size=100000"), prepared, tmp_path, progress=False)
+
+
+def test_cli_dry_run_and_bad_input(prepared, tmp_path):
+    result = cli("train", "--config", "smoke", "--set", "train.iterations=7", "--dry-run")
+    assert result.returncode == 0 and json.loads(result.stdout)["train"]["iterations"] == 7
+    result = cli("train", "--config", "smoke", "--set", "model.hiden=3", "--data", str(prepared))
+    assert (
+        result.returncode == 2
+        and "unknown config key model.hiden" in result.stderr
+        and "Traceback" not in result.stderr
+    )
+    result = cli("train", "--config", "smoke", "--data", str(tmp_path))
+    assert result.returncode == 2 and "is not a prepared data set" in result.stderr
+    result = cli(
+        "train", "--config", "smoke", "--data", str(prepared), "--set", "data.control=style", "--out", str(tmp_path)
+    )
+    assert result.returncode == 2 and "unknown label field 'style'" in result.stderr
+    assert not list(tmp_path.iterdir())
