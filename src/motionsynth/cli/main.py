@@ -14,6 +14,7 @@ from collections.abc import Sequence
 
 from motionsynth import __version__
 from motionsynth.cli import data as data_commands
+from motionsynth.cli import generate as generate_commands
 from motionsynth.cli import quickstart as quickstart_commands
 from motionsynth.cli import train as train_commands
 from motionsynth.core.errors import MotionsynthError
@@ -32,6 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     data_commands.register(commands)
     train_commands.register(commands)
     quickstart_commands.register(commands)
+    generate_commands.register(commands)
     return parser
 
 

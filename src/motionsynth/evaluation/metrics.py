@@ -41,3 +41,28 @@ def temporal_spread(positions: np.ndarray) -> float:
     """Mean over samples and joints of the positions' standard deviation over time (metres):
     near zero for a frozen pose."""
     return float(np.linalg.norm(positions.std(axis=1), axis=-1).mean())
+
+
+def per_second_diagnostics(motion, reference_lengths: np.ndarray | None = None) -> list[dict]:
+    """For each whole second of a motion: bone-length error against ``reference_lengths``
+    (default: the first second's mean), motion energy (mean joint speed, m/s) and the lowest
+    ankle height (m). Drift, explosion or collapse to a still pose show up here over time."""
+    s = motion.skeleton
+    p = motion.positions.astype(np.float64)
+    fps = motion.fps
+    step = max(1, int(round(fps)))
+    lengths = bone_lengths(p, s.bones)
+    reference = lengths[:step].mean(axis=0) if reference_lengths is None else reference_lengths
+    speed = np.linalg.norm(np.diff(p, axis=0), axis=-1).mean(axis=-1) * fps
+    ankles = [s.index(n) for n in ("left_ankle", "right_ankle") if n in s.joint_names]
+    rows = []
+    for second, start in enumerate(range(0, len(p) - step + 1, step)):
+        window = slice(start, start + step)
+        rows.append({
+            "second": second,
+            "bone_length_error": float(np.mean(np.abs(lengths[window] - reference) / reference)),
+            "motion_energy_m_per_s": float(speed[start : start + step - 1].mean()) if step > 1 else 0.0,
+            "lowest_ankle_m": float(p[window][:, ankles, 2].min()) if ankles else float("nan"),
+            "finite": bool(np.isfinite(p[window]).all()),
+        })  # fmt: skip
+    return rows

@@ -57,6 +57,75 @@ class Synthesizer:
         with torch.no_grad():
             return rollout(self.generator, prior_t, control_t, steps, noise).cpu().numpy()
 
+    def labels_for(self, action: str | None = None, affect: str | None = None) -> dict:
+        """Validated labels for the fields this run conditions on."""
+        given = {k: v for k, v in (("action", action), ("affect", affect)) if v is not None}
+        for field, value in given.items():
+            if field not in self.spec.fields:
+                raise LabelError(f"this run is not conditioned on {field} (it uses {', '.join(self.spec.fields)})")
+            self.spec.index(field, value)
+        return given
+
+    def default_seeds(
+        self, labels: Mapping[str, str], count: int, rng: np.random.Generator
+    ) -> tuple[np.ndarray, float]:
+        """``count`` training seeds stored in the checkpoint for these labels, and their fps."""
+        bank = self.payload.get("seeds", {})
+        field = bank.get("field")
+        key = labels.get(field) if field else None
+        if key is None or key not in bank.get("values", {}):
+            raise LabelError(
+                f"the checkpoint stores seeds per {field}; give --{field} (valid: {', '.join(bank.get('values', {}))})"
+            )
+        entry = bank["values"][key]
+        prior = entry["prior"].numpy()
+        return prior[rng.integers(0, len(prior), size=count)], float(entry["fps"])
+
+    def sample(
+        self,
+        *,
+        action: str | None = None,
+        affect: str | None = None,
+        seconds: float = 10.0,
+        count: int = 1,
+        seed: int = 0,
+        seeds: np.ndarray | None = None,
+        fps: float | None = None,
+    ) -> list:
+        """``count`` motions of ``seconds`` (seed frames included) for the given labels.
+
+        Args:
+            seeds: normalised seeds (count, P, C); default: training seeds stored in the
+                checkpoint for the labels. ``fps`` is the seeds' frame rate.
+        Returns:
+            Motions in metres (canonical frame) with labels, model, run, step and seed in
+            their metadata.
+        """
+        labels = self.labels_for(action, affect)
+        missing = [f for f in self.spec.fields if f not in labels]
+        if missing:
+            raise LabelError(
+                f"this run is conditioned on {', '.join(self.spec.fields)}; give --{missing[0]} (valid: {', '.join(self.spec.vocab[missing[0]])})"
+            )
+        if count < 1 or count > 100000:
+            raise LabelError(f"count must be between 1 and 100000, got {count}")
+        rng = np.random.default_rng(seed)
+        if seeds is None:
+            seeds, fps = self.default_seeds(labels, count, rng)
+        frames = int(round(seconds * fps))
+        c = self.config.model
+        if not (np.isfinite(seconds) and seconds > 0) or frames <= c.prior or frames > 10**6:
+            raise LabelError(
+                f"--seconds must give more than the {c.prior} seed frames and at most a million frames at {fps:g} fps; got {seconds}"
+            )
+        steps = -(-(frames - c.prior) // c.future)
+        control = np.repeat(self.control(labels)[None], len(seeds), axis=0)
+        generated = self.continue_normalised(seeds, control, steps, seed=seed)
+        sequences = np.concatenate([seeds, generated], axis=1)[:, :frames]
+        return self.to_motions(
+            sequences, [dict(labels)] * len(seeds), [fps] * len(seeds), seed=seed, seed_frames=c.prior
+        )
+
     def to_motions(self, sequences: np.ndarray, labels: list[dict], fps: list[float], **metadata) -> list:
         """Normalised (B, T, C) -> Motions in metres, with model, run and step in metadata."""
         info = {"model": self.config.model.kind, "run": str(self.run), "step": self.step, **metadata}

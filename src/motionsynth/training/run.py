@@ -101,12 +101,35 @@ def _payload(session: Session, step: int) -> dict:
         "config": session.config.to_dict(),
         "control": session.spec.to_dict(),
         "skeleton": session.data.skeleton.to_dict(),
+        "seeds": _seed_bank(session),
         "normaliser": {
             "mean": torch.from_numpy(session.data.normaliser.mean),
             "std": torch.from_numpy(session.data.normaliser.std),
         },
         "trainer": session.trainer.state_dict(),
     }
+
+
+SEEDS_PER_LABEL = 8
+
+
+def _seed_bank(session: Session) -> dict:
+    """A few normalised training seeds (P, C) and the median fps per value of the first
+    control field, so that a checkpoint alone can generate."""
+    source, spec = session.source, session.spec
+    field = spec.fields[0]
+    bank = {}
+    for value in spec.vocab[field]:
+        index = np.flatnonzero(source.labels[field] == value)
+        if index.size == 0:
+            continue
+        chosen = index[np.linspace(0, index.size - 1, min(SEEDS_PER_LABEL, index.size)).astype(int)]
+        bank[value] = {
+            "prior": source.windows[chosen, : session.config.model.prior].cpu(),
+            "labels": [{f: str(source.labels[f][i]) for f in source.labels} for i in chosen],
+            "fps": float(np.median(source.fps[index])),
+        }
+    return {"field": field, "values": bank}
 
 
 def _broadcast(value):

@@ -1,0 +1,130 @@
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import motionsynth
+from motionsynth import LabelError
+from motionsynth.data.prepare import PrepareOptions, prepare, save_prepared
+from motionsynth.generation import Synthesizer
+from motionsynth.training.config import Config
+from motionsynth.training.run import train
+from tests.helpers import recording
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    root = tmp_path_factory.mktemp("gen")
+    motions = [
+        recording(a, f, s) for s in range(3) for a in ("walk", "knock", "lift", "throw") for f in ("neutral", "sad")
+    ]
+    data = save_prepared(
+        prepare(motions, PrepareOptions(test_subjects=(motions[-1].subject,)), progress=False), root / "prepared"
+    )
+    attention = train(Config.from_toml("smoke", ["model.residual=true"]), data, root / "runs", progress=False)
+    lstm = train(
+        Config.from_toml("smoke", ["model.kind='lstm'", "train.lr=0.001", "name='lstm'"]),
+        data,
+        root / "runs",
+        progress=False,
+    )
+    return {"attention": attention, "lstm": lstm}
+
+
+def cli(*args):
+    env = dict(os.environ, PYTHONPATH=str(REPO / "src"))
+    return subprocess.run(
+        [sys.executable, "-m", "motionsynth", *args], capture_output=True, text=True, env=env, timeout=300
+    )
+
+
+@pytest.mark.parametrize("model", ["attention", "lstm"])
+def test_thirty_seconds_of_every_action(runs, model):
+    synthesizer = Synthesizer.from_run(runs[model])
+    for action in ("walk", "knock", "lift", "throw"):
+        motions = synthesizer.sample(action=action, seconds=30, count=2, seed=1)
+        assert len(motions) == 2 and all(m.labels == {"action": action} for m in motions)
+        assert abs(motions[0].duration - 30) < 0.05 and np.isfinite(motions[0].positions).all()
+        assert motions[0].metadata["model"] == model and motions[0].metadata["run"] == str(runs[model])
+        assert motions[0].metadata["step"] == 4 and motions[0].metadata["seed"] == 1
+
+
+def test_same_seed_same_motion_and_labels_are_checked(runs):
+    synthesizer = Synthesizer.from_run(runs["attention"])
+    a = synthesizer.sample(action="knock", seconds=3, count=2, seed=5)
+    b = synthesizer.sample(action="knock", seconds=3, count=2, seed=5)
+    np.testing.assert_array_equal(a[1].positions, b[1].positions)
+    with pytest.raises(LabelError, match="valid actions: knock, lift, throw, walk"):
+        synthesizer.sample(action="jump")
+    with pytest.raises(LabelError, match="not conditioned on affect"):
+        synthesizer.sample(action="walk", affect="sad")
+
+
+def test_generate_cli_writes_motions_and_diagnostics(runs, tmp_path):
+    out, diagnostics = tmp_path / "walk.npz", tmp_path / "walk.json"
+    result = cli(
+        "generate",
+        "--run",
+        str(runs["attention"]),
+        "--action",
+        "walk",
+        "--seconds",
+        "10",
+        "--count",
+        "3",
+        "--out",
+        str(out),
+        "--diagnostics",
+        str(diagnostics),
+    )
+    assert result.returncode == 0, result.stderr
+    motions = motionsynth.load_many(out)
+    assert len(motions) == 3 and motions[0].labels == {"action": "walk"} and motions[0].source == "generated"
+    rows = json.loads(diagnostics.read_text())["motions"][0]
+    assert len(rows) == 10 and {"bone_length_error", "motion_energy_m_per_s", "lowest_ankle_m", "finite"} <= set(
+        rows[0]
+    )
+    result = cli(
+        "generate",
+        "--run",
+        str(runs["attention"]),
+        "--action",
+        "lift",
+        "--seed-from-data",
+        "test",
+        "--seconds",
+        "4",
+        "--out",
+        str(tmp_path / "t.npz"),
+    )
+    assert result.returncode == 0, result.stderr
+
+
+def test_generate_bad_input(runs, tmp_path):
+    run = str(runs["attention"])
+    broken = tmp_path / "broken"
+    (broken / "checkpoints").mkdir(parents=True)
+    (broken / "config.json").write_text("{}")
+    (broken / "checkpoints" / "checkpoint-1.pt").write_bytes(b"not a checkpoint")
+    cases = [
+        (["--run", run, "--action", "jump"], "unknown action 'jump'; valid actions: knock, lift, throw, walk"),
+        (["--run", str(tmp_path / "missing"), "--action", "walk"], "is not a run folder"),
+        (["--run", str(broken), "--action", "walk"], "not a readable checkpoint"),
+        (["--run", run, "--action", "walk", "--seconds", "-3"], "--seconds must give more than the 25 seed frames"),
+        (["--run", run, "--action", "walk", "--seconds", "1e9"], "at most a million frames"),
+    ]
+    for args, message in cases:
+        result = cli("generate", *args, "--out", str(tmp_path / "x.npz"))
+        assert result.returncode == 2 and message in result.stderr and "Traceback" not in result.stderr, (
+            args,
+            result.stderr,
+        )
+    result = cli("generate", "--run", run, "--action", "walk", "--out", str(tmp_path / "no" / "x.npz"))
+    assert result.returncode == 2 and "does not exist" in result.stderr
+    assert not (tmp_path / "x.npz").exists()
