@@ -50,7 +50,7 @@ def per_second_diagnostics(motion, reference_lengths: np.ndarray | None = None) 
     s = motion.skeleton
     p = motion.positions.astype(np.float64)
     fps = motion.fps
-    step = max(1, int(round(fps)))
+    step = max(1, int(fps))  # frames per (whole) second
     lengths = bone_lengths(p, s.bones)
     reference = lengths[:step].mean(axis=0) if reference_lengths is None else reference_lengths
     speed = np.linalg.norm(np.diff(p, axis=0), axis=-1).mean(axis=-1) * fps
