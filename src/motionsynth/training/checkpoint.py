@@ -6,15 +6,14 @@ A checkpoint is a ``torch.save`` of plain containers, tensors and numbers, read 
 
 from __future__ import annotations
 
-import contextlib
-import os
+import io
 import pickle
-import tempfile
 import zipfile
 from pathlib import Path
 
 import torch
 
+from motionsynth.core.atomic import write_bytes_atomic
 from motionsynth.core.errors import MotionsynthError
 
 FORMAT = "motionsynth-checkpoint"
@@ -22,20 +21,12 @@ VERSION = 1
 
 
 def save_checkpoint(payload: dict, path: str | Path) -> None:
-    """Write through a temporary file in the same folder (flush, fsync, rename)."""
+    """Write atomically (temporary file, flush, fsync, rename) through core.atomic."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            torch.save({"format": FORMAT, "version": VERSION, **payload}, stream)
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.replace(temporary, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(temporary)
-        raise
+    buffer = io.BytesIO()
+    torch.save({"format": FORMAT, "version": VERSION, **payload}, buffer)
+    write_bytes_atomic(path, buffer.getvalue())
 
 
 def load_checkpoint(path: str | Path) -> dict:
