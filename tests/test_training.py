@@ -184,6 +184,10 @@ def test_two_process_gloo_training(prepared, tmp_path):
     assert payload["step"] == 4
     lines = [json.loads(line) for line in (run / "stats.jsonl").read_text().splitlines()]
     assert len(lines) == 4 and lines[-1]["world_size"] == 2
+    replicas = json.loads((run / "replicas.json").read_text())["checksums"]
+    assert len(replicas) == 2
+    for name in ("generator", "critic", "classifier"):  # gradients were averaged: replicas agree
+        assert replicas[0][name] == pytest.approx(replicas[1][name], rel=1e-6, abs=1e-6), name
 
 
 def test_non_finite_loss_stops_with_a_message_and_keeps_the_last_good_checkpoint(prepared, tmp_path, monkeypatch):
