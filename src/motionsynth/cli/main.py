@@ -14,6 +14,7 @@ from collections.abc import Sequence
 
 from motionsynth import __version__
 from motionsynth.cli import data as data_commands
+from motionsynth.cli import export as export_commands
 from motionsynth.cli import generate as generate_commands
 from motionsynth.cli import quickstart as quickstart_commands
 from motionsynth.cli import train as train_commands
@@ -34,6 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     train_commands.register(commands)
     quickstart_commands.register(commands)
     generate_commands.register(commands)
+    export_commands.register(commands)
     return parser
 
 

@@ -253,11 +253,17 @@ def _loop(session: Session, run: Path, start: int, progress: bool) -> None:
 def _record_replicas(session: Session, run: Path) -> None:
     """Every process's parameter checksums in ``replicas.json``: equal when DDP kept the
     replicas in step (each process trains on its own shard of the data)."""
-    sums = {name: float(sum(p.detach().double().sum() for p in network.parameters())) for name, network in session.trainer.networks.items()}
+    sums = {
+        name: float(sum(p.detach().double().sum() for p in network.parameters()))
+        for name, network in session.trainer.networks.items()
+    }
     gathered = [None] * session.context.world
     dist.all_gather_object(gathered, sums)
     if session.context.main:
-        write_bytes_atomic(run / "replicas.json", json.dumps({"world_size": session.context.world, "checksums": gathered}, indent=2).encode())
+        write_bytes_atomic(
+            run / "replicas.json",
+            json.dumps({"world_size": session.context.world, "checksums": gathered}, indent=2).encode(),
+        )
 
 
 def _postfix(line: dict) -> dict:

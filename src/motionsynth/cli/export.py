@@ -1,0 +1,47 @@
+"""``motionsynth export``: motions to BVH, CSV or NPZ files for other tools."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from motionsynth.core.errors import MotionsynthError
+
+FORMATS = ("bvh", "csv", "npz")
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser(
+        "export",
+        help="write motions as BVH (Blender, game engines), CSV or NPZ",
+        description="Write every motion of FILE (any readable motion file) into --out: BVH with joint rotations from "
+        "inverse kinematics on the skeleton's own tree (centimetres, Y up; helper joints <joint>.<child> where a joint "
+        "has several children), CSV with one column per joint coordinate (metres, Z up), or NPZ.",
+    )
+    parser.add_argument("file", type=Path, help="motions to export (.npz from generate, .ptd, .bvh)")
+    parser.add_argument("--format", choices=FORMATS, required=True, help="bvh, csv or npz")
+    parser.add_argument("--out", type=Path, required=True, help="folder to write into (created if missing)")
+    parser.set_defaults(handler=run_export)
+
+
+def run_export(args: argparse.Namespace) -> int:
+    from motionsynth.api import load_many, save
+    from motionsynth.export.bvh import write_bvh
+    from motionsynth.export.csv import write_csv
+
+    motions = load_many(args.file)
+    if args.out.exists() and not args.out.is_dir():
+        raise MotionsynthError(f"--out {args.out} exists and is not a folder")
+    args.out.mkdir(parents=True, exist_ok=True)
+    writers = {"bvh": write_bvh, "csv": write_csv, "npz": lambda m, p: save(m, p)}
+    stem = args.file.stem
+    paths = []
+    for i, motion in enumerate(motions):
+        name = f"{stem}-{i:03d}" if len(motions) > 1 else stem
+        if motion.labels:
+            name += "-" + "-".join(str(v) for _, v in sorted(motion.labels.items()))
+        path = args.out / f"{name}.{args.format}"
+        writers[args.format](motion, path)
+        paths.append(path)
+    print(f"wrote {len(paths)} {args.format.upper()} file(s) to {args.out}")
+    return 0

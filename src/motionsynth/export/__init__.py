@@ -1,0 +1,1 @@
+"""Writers for other tools: BVH (with inverse kinematics) and CSV."""
