@@ -9,35 +9,12 @@ import argparse
 import warnings
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-import motionsynth  # noqa: E402
-from motionsynth.data.preprocess import canonicalise  # noqa: E402
-from motionsynth.data.synthetic.library import SyntheticSpec, make_recording, recordings  # noqa: E402
+import motionsynth
+from motionsynth.data.preprocess import canonicalise
+from motionsynth.data.synthetic.library import SyntheticSpec, make_recording, recordings
+from motionsynth.viz.render import pose_strip
 
 HERE = Path(__file__).resolve().parent
-
-
-def pose_strip(ax, motion, seconds, title, step=0.55):
-    """Side view (X forward, Z up) of poses at regular times, shifted along X."""
-    canonical = canonicalise(motion).positions
-    for k, t in enumerate(np.linspace(0, motion.duration - 1 / motion.fps, seconds)):
-        pose = canonical[int(t * motion.fps)]
-        for a, b in motion.skeleton.bones:
-            left = "left" in motion.skeleton.joint_names[b]
-            ax.plot(
-                [pose[a, 0] + k * step, pose[b, 0] + k * step],
-                [pose[a, 2], pose[b, 2]],
-                color="tab:blue" if left else "tab:red",
-                lw=1.6,
-            )
-    ax.set_title(title, fontsize=9, loc="left")
-    ax.set_aspect("equal")
-    ax.axis("off")
 
 
 def main() -> None:
@@ -65,12 +42,9 @@ def main() -> None:
     for action in ("knock", "lift", "throw"):
         m = chosen[action]
         rows.append((m, f"SYNTHETIC: {m.subject} {action} neutral ({m.duration:.1f} s)"))
-    figure, axes = plt.subplots(len(rows), 1, figsize=(10, 1.9 * len(rows)))
-    for ax, (motion, title) in zip(axes, rows):
-        pose_strip(ax, motion, 12, title)
-    figure.tight_layout()
-    out = HERE / "images" / "library.png"
-    figure.savefig(out, dpi=110)
+    out = pose_strip(
+        [canonicalise(m) for m, _ in rows], HERE / "images" / "library.png", poses=12, titles=[t for _, t in rows]
+    )
     print(f"wrote {out}")
 
 

@@ -1,0 +1,166 @@
+"""Headless rendering with matplotlib (Agg): stick-figure animations and pose strips.
+
+MP4 goes through imageio-ffmpeg (which ships its own ffmpeg binary), GIF through Pillow.
+Skeleton drawn left side blue, right side red, midline black; ground plane at the lowest
+point; fixed camera per clip.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from motionsynth.core.atomic import atomic_path
+from motionsynth.core.errors import MotionsynthError
+from motionsynth.core.motion import Motion
+
+ANIMATION_SUFFIXES = (".mp4", ".gif")
+STRIP_SUFFIXES = (".png", ".pdf")
+
+
+def _pyplot():
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise MotionsynthError("rendering needs matplotlib: pip install 'motionsynth[viz]'") from None
+    return plt
+
+
+def _colour(motion: Motion, bone: tuple[int, int]) -> str:
+    name = motion.skeleton.joint_names[bone[1]]
+    return "tab:blue" if "left" in name else "tab:red" if "right" in name else "black"
+
+
+def _title(motion: Motion, title: str | None) -> str:
+    if title:
+        return title
+    labels = " ".join(str(v) for _, v in sorted(motion.labels.items()))
+    return f"{motion.source or 'motion'}: {labels}".strip(": ")
+
+
+def _limits(motions: Sequence[Motion]) -> tuple[np.ndarray, np.ndarray]:
+    points = np.concatenate([m.positions.reshape(-1, 3) for m in motions])
+    low, high = points.min(axis=0), points.max(axis=0)
+    centre, half = (low + high) / 2, max((high - low).max() / 2, 0.5)
+    return centre - half, centre + half
+
+
+def render_animation(
+    motions: Sequence[Motion],
+    out: str | Path,
+    *,
+    fps: float = 30.0,
+    titles: Sequence[str] | None = None,
+    progress: bool = True,
+) -> Path:
+    """One clip with the motions side by side (grid), at ``fps``, as ``.mp4`` or ``.gif``."""
+    out = Path(out)
+    if out.suffix.lower() not in ANIMATION_SUFFIXES:
+        raise MotionsynthError(f"animation output must end in {' or '.join(ANIMATION_SUFFIXES)}, got {out.name}")
+    if not motions:
+        raise MotionsynthError("nothing to render")
+    plt = _pyplot()
+    from tqdm import tqdm
+
+    duration = max(m.duration for m in motions)
+    count = max(1, int(duration * fps))
+    columns = min(len(motions), 4)
+    rows = -(-len(motions) // columns)
+    figure = plt.figure(figsize=(3.2 * columns, 3.4 * rows), dpi=80)
+    low, high = _limits(motions)
+    artists = []
+    for i, motion in enumerate(motions):
+        ax = figure.add_subplot(rows, columns, i + 1, projection="3d")
+        ax.view_init(elev=12, azim=-70)
+        ax.set_xlim(low[0], high[0]), ax.set_ylim(low[1], high[1]), ax.set_zlim(low[2], high[2])
+        ax.set_box_aspect((1, 1, 1))
+        ax.set_axis_off()
+        grid = np.linspace(low[0], high[0], 5)
+        for g in grid:
+            ax.plot([g, g], [low[1], high[1]], [low[2]] * 2, color="0.85", lw=0.6)
+            ax.plot([low[0], high[0]], [g - low[0] + low[1]] * 2, [low[2]] * 2, color="0.85", lw=0.6)
+        lines = [ax.plot([], [], [], color=_colour(motion, b), lw=2)[0] for b in motion.skeleton.bones]
+        ax.set_title(_title(motion, titles[i] if titles else None), fontsize=8)
+        clock = ax.text2D(0.02, 0.02, "", transform=ax.transAxes, fontsize=7)
+        artists.append((motion, lines, clock))
+    frames = []
+    for k in tqdm(range(count), desc="rendering", unit="frame", disable=not progress or None, leave=False):
+        t = k / fps
+        for motion, lines, clock in artists:
+            pose = motion.positions[min(int(t * motion.fps), motion.num_frames - 1)]
+            for line, (a, b) in zip(lines, motion.skeleton.bones):
+                line.set_data_3d([pose[a, 0], pose[b, 0]], [pose[a, 1], pose[b, 1]], [pose[a, 2], pose[b, 2]])
+            clock.set_text(f"{min(t, motion.duration):.2f} s")
+        figure.canvas.draw()
+        frames.append(np.asarray(figure.canvas.buffer_rgba())[..., :3].copy())
+    plt.close(figure)
+    _write_frames(frames, out, fps)
+    return out
+
+
+def _write_frames(frames: list[np.ndarray], out: Path, fps: float) -> None:
+    with atomic_path(out) as temporary:
+        if out.suffix.lower() == ".gif":
+            from PIL import Image
+
+            images = [Image.fromarray(f) for f in frames]
+            images[0].save(
+                temporary, format="GIF", save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0
+            )
+        else:
+            try:
+                import imageio.v2 as imageio
+            except ImportError:
+                raise MotionsynthError(
+                    "MP4 output needs imageio and imageio-ffmpeg: pip install 'motionsynth[viz]'"
+                ) from None
+            height, width = frames[0].shape[:2]
+            with imageio.get_writer(
+                temporary, format="FFMPEG", fps=fps, codec="libx264", macro_block_size=1, ffmpeg_log_level="error"
+            ) as writer:
+                for frame in frames:
+                    writer.append_data(frame[: height - height % 2, : width - width % 2])
+
+
+def pose_strip(
+    motions: Sequence[Motion],
+    out: str | Path,
+    *,
+    poses: int = 10,
+    titles: Sequence[str] | None = None,
+    spacing: float = 0.6,
+) -> Path:
+    """Side views (X forward, Z up) of poses at regular times, one row per motion (Fig. 5)."""
+    out = Path(out)
+    if out.suffix.lower() not in STRIP_SUFFIXES:
+        raise MotionsynthError(f"pose strip output must end in {' or '.join(STRIP_SUFFIXES)}, got {out.name}")
+    if not motions:
+        raise MotionsynthError("nothing to render")
+    plt = _pyplot()
+    figure, axes = plt.subplots(len(motions), 1, figsize=(10, 1.9 * len(motions)), squeeze=False)
+    for ax, (i, motion) in zip(axes[:, 0], enumerate(motions)):
+        p = motion.positions
+        for k, t in enumerate(np.linspace(0, motion.duration - 1 / motion.fps, poses)):
+            pose = p[int(t * motion.fps)]
+            base = pose[motion.skeleton.index("pelvis"), 0] if "pelvis" in motion.skeleton.joint_names else 0.0
+            for a, b in motion.skeleton.bones:
+                ax.plot(
+                    [pose[a, 0] - base + k * spacing, pose[b, 0] - base + k * spacing],
+                    [pose[a, 2], pose[b, 2]],
+                    color=_colour(motion, (a, b)),
+                    lw=1.5,
+                )
+            ax.text(k * spacing, p[..., 2].min() - 0.12, f"{t:.1f} s", fontsize=6, ha="center")
+        ax.set_title(_title(motion, titles[i] if titles else None), fontsize=9, loc="left")
+        ax.set_aspect("equal")
+        ax.axis("off")
+    figure.tight_layout()
+    with atomic_path(out) as temporary:
+        figure.savefig(temporary, dpi=110, format=out.suffix.lower()[1:])
+    plt.close(figure)
+    return out
