@@ -8,7 +8,7 @@ from motionsynth.workflows.quickstart import quickstart
 
 def test_quickstart_end_to_end_with_tiny_networks(tmp_path, capsys):
     """Every stage of the main job (library, prepare, train, generate, check) in seconds."""
-    code = main(["quickstart", "--out", str(tmp_path), "--iterations", "2", "--config", "smoke"])
+    code = main(["quickstart", "--out", str(tmp_path), "--iterations", "2", "--config", "smoke", "--no-pictures"])
     out = capsys.readouterr().out
     assert code in (0, 1) and "SYNTHETIC" in out and "bone_length_error" in out
     report = json.loads((tmp_path / "quickstart.json").read_text())
@@ -32,3 +32,4 @@ def test_quickstart_preset_meets_its_checks(tmp_path):
     the requested action by the run's classifier in 80 % of futures."""
     report = quickstart(tmp_path, progress=False)
     assert report["all_checks_pass"], report["summary"]
+    assert {"viewer", "gif", "pose_strip"} <= set(report["pictures"])

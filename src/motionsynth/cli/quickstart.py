@@ -21,18 +21,21 @@ def register(commands: argparse._SubParsersAction) -> None:
         "--iterations", type=int, help="Algorithm 1 iterations (default: the preset's); fewer for a smoke test"
     )
     parser.add_argument("--config", default="quickstart", help="preset or TOML file (default quickstart)")
+    parser.add_argument("--no-pictures", action="store_true", help="skip the GIF, pose strip and viewer page")
     parser.set_defaults(handler=run_quickstart)
 
 
 def run_quickstart(args: argparse.Namespace) -> int:
     from motionsynth.workflows.quickstart import quickstart
 
-    report = quickstart(args.out, iterations=args.iterations, config=args.config)
+    report = quickstart(args.out, iterations=args.iterations, config=args.config, pictures=not args.no_pictures)
     print("data: " + report["data"])
     print(f"run: {report['run']}\nsamples: {report['samples']}")
     for name, value in report["summary"].items():
         print(f"  {name}: {value:.4g}")
     for name, ok in report["checks"].items():
         print(f"  {'PASS' if ok else 'FAIL'} {name}")
+    for name, path in report["pictures"].items():
+        print(f"{name}: {path}")
     print(f"report: {args.out / 'quickstart.json'}")
     return 0 if report["all_checks_pass"] else 1

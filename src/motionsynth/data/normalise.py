@@ -14,6 +14,7 @@ from motionsynth.core.errors import DataError, MotionFormatError
 # Channels flatter than 1 mm (the canonical pelvis x and y are exactly 0) are scaled as if
 # their spread were 1 mm: a unit error in normalised space then costs 1 mm in metres, not 1 m.
 MIN_STD = 1e-3
+CHUNK_ROWS = 65536
 
 
 @dataclass(frozen=True)
@@ -25,8 +26,13 @@ class Normaliser:
 
     @classmethod
     def fit(cls, data: np.ndarray) -> Normaliser:
-        """Fit on (..., T, J, 3) or (..., C) training data; all leading axes are pooled."""
-        data = np.asarray(data, dtype=np.float64)
+        """Fit on (..., T, J, 3) or (..., C) training data; all leading axes are pooled.
+
+        Sums are accumulated in float64 over chunks of rows (shifted by the first row for
+        numerical stability) instead of converting the whole array: a full float64 copy of a
+        data set is hundreds of MB of fresh memory, slow to touch on small machines.
+        """
+        data = np.asarray(data)
         if data.size == 0:
             raise DataError("cannot fit a normaliser on no data")
         flat = (
@@ -34,8 +40,16 @@ class Normaliser:
             if data.shape[-1] == 3 and data.ndim >= 3
             else data.reshape(-1, data.shape[-1])
         )
-        std = flat.std(axis=0)
-        return cls(mean=flat.mean(axis=0).astype(np.float32), std=np.maximum(std, MIN_STD).astype(np.float32))
+        shift = flat[0].astype(np.float64)
+        total = np.zeros(flat.shape[1])
+        squares = np.zeros(flat.shape[1])
+        for start in range(0, len(flat), CHUNK_ROWS):
+            chunk = flat[start : start + CHUNK_ROWS].astype(np.float64) - shift
+            total += chunk.sum(axis=0)
+            squares += np.square(chunk).sum(axis=0)
+        mean = total / len(flat)
+        std = np.sqrt(np.maximum(squares / len(flat) - mean**2, 0.0))
+        return cls(mean=(mean + shift).astype(np.float32), std=np.maximum(std, MIN_STD).astype(np.float32))
 
     @property
     def channels(self) -> int:

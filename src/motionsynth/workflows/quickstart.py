@@ -45,7 +45,12 @@ def prepared_data(folder: Path, spec: SyntheticSpec, progress: bool) -> Path:
 
 
 def quickstart(
-    out: str | Path, *, iterations: int | None = None, config: str = "quickstart", progress: bool = True
+    out: str | Path,
+    *,
+    iterations: int | None = None,
+    config: str = "quickstart",
+    progress: bool = True,
+    pictures: bool = True,
 ) -> dict:
     """Run the main job into ``out``; returns (and writes ``out/quickstart.json``) the checks."""
     out = Path(out)
@@ -57,8 +62,29 @@ def quickstart(
     report = check_samples(run, data_path, out / "samples.npz")
     report["data"] = "SYNTHETIC (motionsynth's built-in library; not motion capture)"
     report["run"] = str(run)
+    report["pictures"] = draw_pictures(out / "samples.npz", out, progress) if pictures else {}
     write_bytes_atomic(out / "quickstart.json", json.dumps(report, indent=2).encode())
     return report
+
+
+def draw_pictures(samples: Path, out: Path, progress: bool) -> dict:
+    """A GIF and a pose strip of one sample per action (needs the viz extra), and the viewer page."""
+    from motionsynth.formats.npz import read_npz
+    from motionsynth.viz.viewer import write_viewer
+
+    motions = read_npz(samples)
+    first = list({m.labels["action"]: m for m in reversed(motions)}.values())[::-1]
+    written = {"viewer": str(write_viewer(motions, out / "samples.html"))}
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        written["note"] = "install motionsynth[viz] for samples.gif and samples-strip.png"
+        return written
+    from motionsynth.viz.render import pose_strip, render_animation
+
+    written["gif"] = str(render_animation(first, out / "samples.gif", fps=10, progress=progress))
+    written["pose_strip"] = str(pose_strip(first, out / "samples-strip.png"))
+    return written
 
 
 def _test_seeds(data, action: str, count: int) -> np.ndarray:
