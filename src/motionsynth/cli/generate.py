@@ -35,10 +35,11 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 
 def _check_output(path: Path, suffix: str) -> None:
+    from motionsynth.core.atomic import check_parent
+
     if path.suffix.lower() != suffix:
         raise MotionsynthError(f"--out must end in {suffix}, got {path}")
-    if not path.parent.is_dir():
-        raise MotionsynthError(f"cannot write {path}: folder {path.parent} does not exist")
+    check_parent(path)
 
 
 def _seeds(args, synthesizer, labels):

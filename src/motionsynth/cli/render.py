@@ -24,6 +24,7 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 def run_render(args: argparse.Namespace) -> int:
     from motionsynth.api import load_many
+    from motionsynth.core.atomic import check_parent
     from motionsynth.core.errors import MotionsynthError
     from motionsynth.viz.render import ANIMATION_SUFFIXES, STRIP_SUFFIXES, pose_strip, render_animation
 
@@ -32,8 +33,7 @@ def run_render(args: argparse.Namespace) -> int:
         raise MotionsynthError(
             f"--out must end in one of {', '.join(ANIMATION_SUFFIXES + STRIP_SUFFIXES)}, got {args.out.name}"
         )
-    if not args.out.parent.is_dir():
-        raise MotionsynthError(f"cannot write {args.out}: folder {args.out.parent} does not exist")
+    check_parent(args.out)
     motions = [m for f in args.files for m in load_many(f)][: max(1, args.max_motions)]
     if args.seconds:
         motions = [m.with_positions(m.positions[: max(2, int(args.seconds * m.fps))]) for m in motions]

@@ -12,7 +12,8 @@ from pathlib import Path
 from motionsynth.core.errors import MotionsynthError
 
 
-def _check_parent(path: Path) -> None:
+def check_parent(path: Path) -> None:
+    """Fail with one sentence unless ``path``'s folder exists and is writable."""
     parent = path.parent
     if not parent.is_dir():
         raise MotionsynthError(f"cannot write {path}: folder {parent} does not exist")
@@ -23,7 +24,7 @@ def _check_parent(path: Path) -> None:
 def write_bytes_atomic(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file in the same folder, then rename."""
     path = Path(path)
-    _check_parent(path)
+    check_parent(path)
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(handle, "wb") as stream:
@@ -41,7 +42,7 @@ def write_bytes_atomic(path: Path, data: bytes) -> None:
 def atomic_path(path: Path) -> Iterator[Path]:
     """Yield a temporary sibling path to write to; it is renamed onto ``path`` on success."""
     path = Path(path)
-    _check_parent(path)
+    check_parent(path)
     temporary = path.parent / f".{path.name}.{os.getpid()}.tmp{path.suffix}"
     try:
         yield temporary
@@ -55,7 +56,7 @@ def atomic_path(path: Path) -> Iterator[Path]:
 def atomic_directory(path: Path, *, overwrite: bool = False) -> Iterator[Path]:
     """Yield a temporary sibling folder; on success it replaces ``path``, on failure it is removed."""
     path = Path(path)
-    _check_parent(path)
+    check_parent(path)
     if path.exists() and not overwrite:
         raise MotionsynthError(f"{path} already exists; choose another output or remove it")
     temporary = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"))

@@ -117,12 +117,13 @@ def segment_all(
             skipped.append({"source": motion.source, "reason": f"no {' or '.join(missing or ['subject'])} label"})
             continue
         try:
-            pieces.extend(
-                p.with_positions(p.positions, metadata=dict(p.metadata, motion=number))
-                for p in _segment(motion, options)
-            )
+            cut = _segment(motion, options)
         except DataError as error:
             skipped.append({"source": motion.source, "reason": str(error)})
+            continue
+        for piece in cut:  # windows() and gait_cycles() give every piece its own metadata dict
+            piece.metadata["motion"] = number
+        pieces.extend(cut)
     return pieces, skipped
 
 

@@ -102,11 +102,7 @@ class Synthesizer:
             their metadata.
         """
         labels = self.labels_for(action, affect)
-        missing = [f for f in self.spec.fields if f not in labels]
-        if missing:
-            raise LabelError(
-                f"this run is conditioned on {', '.join(self.spec.fields)}; give --{missing[0]} (valid: {', '.join(self.spec.vocab[missing[0]])})"
-            )
+        one_hot = self.control(labels)  # refuses missing fields, listing their valid values
         if count < 1 or count > 100000:
             raise LabelError(f"count must be between 1 and 100000, got {count}")
         rng = np.random.default_rng(seed)
@@ -119,7 +115,7 @@ class Synthesizer:
                 f"--seconds must give more than the {c.prior} seed frames and at most a million frames at {fps:g} fps; got {seconds}"
             )
         steps = -(-(frames - c.prior) // c.future)
-        control = np.repeat(self.control(labels)[None], len(seeds), axis=0)
+        control = np.repeat(one_hot[None], len(seeds), axis=0)
         generated = self.continue_normalised(seeds, control, steps, seed=seed)
         sequences = np.concatenate([seeds, generated], axis=1)[:, :frames]
         return self.to_motions(

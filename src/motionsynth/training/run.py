@@ -18,7 +18,7 @@ import json
 import re
 import time
 from collections import defaultdict
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -163,8 +163,6 @@ def resume(run: str | Path, *, iterations: int | None = None, progress: bool = T
         raise MotionsynthError(f"{run} is not a run folder (no config.json)")
     config = Config.from_dict(json.loads((run / "config.json").read_text()))
     if iterations is not None:
-        from dataclasses import replace
-
         config = replace(config, train=replace(config.train, iterations=iterations))
     context = setup(config.train.device)
     if config.train.threads:
