@@ -31,22 +31,55 @@ def rigid_motion(action="walk"):
     )
 
 
+def stretchy_motion(action="walk"):
+    """Bones that change length from frame to frame by about 4 %, as generated motion does."""
+    motion = rigid_motion(action)
+    noise = np.random.default_rng(5).normal(0, 0.012, motion.positions.shape)
+    return motion.with_positions(motion.positions + noise)
+
+
+def round_trip_error(path, motion):
+    back = read_bvh(path, unit_scale=0.01)
+    assert set(BML15.joint_names) <= set(back.skeleton.joint_names)
+    assert back.fps == pytest.approx(motion.fps)
+    order = [back.skeleton.joint_names.index(n) for n in BML15.joint_names]
+    return np.linalg.norm(back.positions[:, order] - motion.positions, axis=-1).max()
+
+
 @pytest.mark.parametrize("action", ["walk", "throw"])
 def test_bvh_round_trip_within_a_millimetre(tmp_path, action):
-    motion = rigid_motion(action)
-    write_bvh(motion, tmp_path / "m.bvh")
-    back = read_bvh(tmp_path / "m.bvh", unit_scale=0.01)
-    assert set(BML15.joint_names) <= set(back.skeleton.joint_names)
-    order = [back.skeleton.joint_names.index(n) for n in BML15.joint_names]
-    error = np.linalg.norm(back.positions[:, order] - motion.positions, axis=-1)
-    assert error.max() < 0.001, error.max()
-    assert back.fps == pytest.approx(60.0)
+    for motion in (rigid_motion(action), stretchy_motion(action)):
+        write_bvh(motion, tmp_path / "m.bvh")
+        assert round_trip_error(tmp_path / "m.bvh", motion) < 0.001
+
+
+def test_rigid_bvh_is_exact_only_for_rigid_bones(tmp_path):
+    write_bvh(rigid_motion(), tmp_path / "rigid.bvh", rigid=True)
+    assert round_trip_error(tmp_path / "rigid.bvh", rigid_motion()) < 0.001
+    assert "Xposition" not in (tmp_path / "rigid.bvh").read_text().split("JOINT", 1)[1].split("MOTION")[0]
+    write_bvh(stretchy_motion(), tmp_path / "stretchy.bvh", rigid=True)
+    assert round_trip_error(tmp_path / "stretchy.bvh", stretchy_motion()) > 0.005
 
 
 def test_bvh_read_by_an_independent_library(tmp_path):
+    """bvhio (dev extra) reads position channels on any joint: the default, exact file."""
+    bvhio = pytest.importorskip("bvhio", reason="bvhio (dev extra) is the independent reader")
+    motion = stretchy_motion()
+    write_bvh(motion, tmp_path / "m.bvh")
+    root = bvhio.readAsHierarchy(str(tmp_path / "m.bvh"))
+    for frame in (0, 57, motion.num_frames - 1):
+        root.loadPose(frame)
+        for joint, _, _ in root.layout():
+            if joint.Name in BML15.joint_names:
+                position = np.array(joint.PositionWorld) @ Y_UP_TO_Z_UP.T * 0.01
+                assert np.abs(position - motion.positions[frame, BML15.index(joint.Name)]).max() < 0.001
+
+
+def test_rigid_bvh_read_by_a_second_independent_library(tmp_path):
+    """pybvh (dev extra) models rotations only: the ``rigid`` file of a rigid motion."""
     pybvh = pytest.importorskip("pybvh", reason="pybvh (dev extra) is the independent reader")
     motion = rigid_motion()
-    write_bvh(motion, tmp_path / "m.bvh")
+    write_bvh(motion, tmp_path / "m.bvh", rigid=True)
     theirs = pybvh.read_bvh_file(str(tmp_path / "m.bvh"))
     names = list(theirs.joint_names)
     positions = theirs.joint_positions(centered="world") @ Y_UP_TO_Z_UP.T * 0.01
@@ -69,6 +102,11 @@ def test_export_cli_every_format(tmp_path, capsys):
         assert main(["export", str(tmp_path / "gen.npz"), "--format", fmt, "--out", str(tmp_path / fmt)]) == 0
         files = sorted((tmp_path / fmt).iterdir())
         assert [f.name for f in files] == [f"gen-000-walk.{fmt}", f"gen-001-lift.{fmt}"]
+    assert (
+        main(["export", str(tmp_path / "gen.npz"), "--format", "bvh", "--rigid-bones", "--out", str(tmp_path / "r")])
+        == 0
+    )
+    assert "differs from its mean length by up to 0.0 mm" in capsys.readouterr().out
     assert main(["export", str(tmp_path / "missing.npz"), "--format", "bvh", "--out", str(tmp_path / "x")]) == 2
     assert "does not exist" in capsys.readouterr().err
 

@@ -55,6 +55,21 @@ def test_thirty_seconds_of_every_action(runs, model):
         assert motions[0].metadata["step"] == 4 and motions[0].metadata["seed"] == 1
 
 
+def test_keep_bones_holds_the_seed_bone_lengths(runs):
+    from motionsynth.core.skeleton import bone_lengths
+
+    synthesizer = Synthesizer.from_run(runs["attention"])
+    raw, kept = (synthesizer.sample(action="lift", seconds=10, count=3, seed=2, keep_bones=k) for k in (False, True))
+    bones = synthesizer.skeleton.bones
+    for r, k in zip(raw, kept, strict=True):
+        seed_lengths = bone_lengths(k.positions[:25].astype(np.float64), bones).mean(axis=0)
+        np.testing.assert_array_equal(r.positions[:25], k.positions[:25])  # the seed is the seed
+        error = np.abs(bone_lengths(k.positions[25:].astype(np.float64), bones) / seed_lengths - 1)
+        assert error.max() < 1e-4, error.max()  # float32 round trip through the normaliser
+        assert np.abs(bone_lengths(r.positions[25:].astype(np.float64), bones) / seed_lengths - 1).max() > 1e-2
+        assert k.metadata["keep_bones"] and not r.metadata["keep_bones"]
+
+
 def test_same_seed_same_motion_and_labels_are_checked(runs):
     synthesizer = Synthesizer.from_run(runs["attention"])
     a = synthesizer.sample(action="knock", seconds=3, count=2, seed=5)

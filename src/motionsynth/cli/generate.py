@@ -28,6 +28,12 @@ def register(commands: argparse._SubParsersAction) -> None:
     source.add_argument(
         "--seed-from-data", choices=("train", "test"), help="seed from this split of the run's prepared data"
     )
+    parser.add_argument(
+        "--keep-bones",
+        action="store_true",
+        help="after each generator call, rescale every bone to its length in the seed (directions kept), so "
+        "bone-length drift cannot compound over long horizons; off by default (the network's own output)",
+    )
     parser.add_argument("--diagnostics", type=Path, help="also write per-second diagnostics (JSON)")
     parser.add_argument("--device", default="cpu", help="cpu (default), cuda, mps or auto")
     parser.add_argument("--out", type=Path, required=True, help="output .npz file")
@@ -95,6 +101,7 @@ def run_generate(args: argparse.Namespace) -> int:
         seed=args.seed,
         seeds=seeds,
         fps=fps,
+        keep_bones=args.keep_bones,
     )
     save(motions, args.out)
     print(

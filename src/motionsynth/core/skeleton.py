@@ -7,6 +7,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from motionsynth.core.errors import LabelError
 
 
@@ -105,3 +107,33 @@ def get_skeleton(name: str) -> Skeleton:
         return SKELETONS[name]
     except KeyError:
         raise LabelError(f"unknown skeleton {name!r}; known skeletons: {', '.join(SKELETONS)}") from None
+
+
+def bone_lengths(positions: np.ndarray, bones) -> np.ndarray:
+    """(..., J, 3) -> (..., S) lengths of ``bones`` ((parent, child) pairs)."""
+    parents, children = [a for a, _ in bones], [b for _, b in bones]
+    return np.linalg.norm(positions[..., children, :] - positions[..., parents, :], axis=-1)
+
+
+def set_bone_lengths(positions: np.ndarray, skeleton: Skeleton, lengths: np.ndarray) -> np.ndarray:
+    """Positions (..., J, 3) with every bone rescaled along its own direction to ``lengths``
+    (..., S) (in ``skeleton.bones`` order, broadcast over frames), walking out from the root,
+    which stays where it is. Bone directions, hence joint angles, are kept."""
+    out = np.array(positions, dtype=np.float64, copy=True)
+    source = np.asarray(positions, dtype=np.float64)
+    lengths = np.asarray(lengths, dtype=np.float64)
+    index = {child: i for i, (_, child) in enumerate(skeleton.bones)}
+    depth = {j: _depth(skeleton.parents, j) for j in range(skeleton.num_joints)}
+    for child in sorted(index, key=depth.get):
+        parent = skeleton.parents[child]
+        vector = source[..., child, :] - source[..., parent, :]
+        norm = np.maximum(np.linalg.norm(vector, axis=-1, keepdims=True), 1e-9)
+        out[..., child, :] = out[..., parent, :] + vector / norm * lengths[..., index[child], None]
+    return out
+
+
+def _depth(parents: tuple[int, ...], joint: int) -> int:
+    depth = 0
+    while parents[joint] >= 0:
+        joint, depth = parents[joint], depth + 1
+    return depth

@@ -6,11 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-
-def bone_lengths(positions: np.ndarray, bones: Sequence[tuple[int, int]]) -> np.ndarray:
-    """(..., J, 3) -> (..., S) bone lengths."""
-    parents, children = [a for a, _ in bones], [b for _, b in bones]
-    return np.linalg.norm(positions[..., children, :] - positions[..., parents, :], axis=-1)
+from motionsynth.core.skeleton import bone_lengths
 
 
 def bone_length_error(generated: np.ndarray, reference: np.ndarray, bones: Sequence[tuple[int, int]]) -> float:
@@ -25,6 +21,13 @@ def bone_length_error(generated: np.ndarray, reference: np.ndarray, bones: Seque
     lengths = bone_lengths(generated, bones)
     ref = np.asarray(reference)[:, None, :]
     return float(np.mean(np.abs(lengths - ref) / ref))
+
+
+def rigid_bone_deviation(motion) -> float:
+    """Largest change (metres) of any bone's length from its mean over the motion: how far a
+    rigid skeleton (e.g. a rotations-only BVH) puts a joint from the motion at most, per bone."""
+    lengths = bone_lengths(motion.positions.astype(np.float64), motion.skeleton.bones)
+    return float(np.abs(lengths - lengths.mean(axis=0)).max())
 
 
 def frame_steps(positions: np.ndarray) -> np.ndarray:

@@ -7,8 +7,14 @@ children (pelvis, neck), each child hangs from a zero-offset helper joint named
 ``<joint>.<child>`` that carries that bone's rotation, because one rotation cannot point
 several bones whose angles to each other change. Twist: each bone's rotation is the shortest
 arc from its rest direction to its current one (no twist about the bone), which positions
-alone cannot tell. Forward kinematics of the file gives the positions back exactly for rigid
-bones; otherwise each joint moves by its bones' length deviations from the mean.
+alone cannot tell.
+
+Bone lengths: by default (``rigid=False``) every non-root joint below a bone also carries
+position channels holding that frame's bone length along its rest direction, so forward
+kinematics of the file gives every joint back exactly even where the motion's bones stretch
+(generated motion does, by a few per cent). ``rigid=True`` writes rotations only with mean bone
+lengths, as engines that need a fixed skeleton expect: exact for rigid bones; otherwise each
+joint moves by its bones' length deviations from the mean.
 Units: centimetres, Y up (BVH convention); read back with ``unit_scale=0.01``.
 """
 
@@ -57,7 +63,8 @@ def _shortest_arc(rest: np.ndarray, current: np.ndarray) -> Rotation:
     return Rotation.from_rotvec(axis * angle[:, None])
 
 
-def format_bvh(motion: Motion) -> str:
+def format_bvh(motion: Motion, rigid: bool = False) -> str:
+    """The BVH text of ``motion``; see the module's docstring for ``rigid``."""
     s = motion.skeleton
     if "pelvis" not in s.joint_names:
         raise MotionsynthError(f"BVH export needs a 'pelvis' joint; skeleton {s.name!r} has none")
@@ -73,24 +80,25 @@ def format_bvh(motion: Motion) -> str:
         if (lengths < 1e-9).any():
             raise MotionsynthError(f"bone {s.joint_names[a]}-{s.joint_names[b]} has zero length in some frame")
         rest = vectors[0] / lengths[0]
-        return rest, float(lengths.mean()), vectors / lengths[:, None]
+        return rest, lengths, vectors / lengths[:, None]
 
     def emit(
-        name: str, offset: np.ndarray, global_rotation: Rotation, parent_rotation: Rotation, depth: int, below
-    ) -> None:
+        name: str, offset: np.ndarray, global_rotation: Rotation, parent_rotation: Rotation, depth: int, below,
+        translation: np.ndarray | None = None,
+    ) -> None:  # fmt: skip
         pad = "\t" * depth
+        translation = positions[:, root] if depth == 0 else translation
         lines.append(f"{pad}JOINT {name}" if depth else f"ROOT {name}")
         lines.append(f"{pad}{{")
         lines.append(f"{pad}\tOFFSET {offset[0]:.6f} {offset[1]:.6f} {offset[2]:.6f}")
-        lines.append(
-            f"{pad}\tCHANNELS {6 if depth == 0 else 3} {'Xposition Yposition Zposition ' if depth == 0 else ''}Zrotation Xrotation Yrotation"
-        )
+        moves = "Xposition Yposition Zposition " if translation is not None else ""
+        lines.append(f"{pad}\tCHANNELS {6 if moves else 3} {moves}Zrotation Xrotation Yrotation")
         local = (parent_rotation.inv() * global_rotation).as_euler(EULER, degrees=True)
-        channels.append((positions[:, root] if depth == 0 else None, local))
+        channels.append((translation, local))
         below(depth + 1, global_rotation)
         lines.append(f"{pad}}}")
 
-    def joint(j: int, offset: np.ndarray, parent_rotation: Rotation, depth: int) -> None:
+    def joint(j: int, offset: np.ndarray, parent_rotation: Rotation, depth: int, translation=None) -> None:
         kids = children[j]
         if len(kids) == 1:
             rest, _, current = bone(j, kids[0])
@@ -109,21 +117,25 @@ def format_bvh(motion: Motion) -> str:
                     ]
                 )
             for k in kids:
-                rest, length, current = bone(j, k)
+                rest, lengths, current = bone(j, k)
+                # The parent's rotation takes ``rest`` onto the bone, so the local translation is
+                # rest * that frame's length.
+                moves = None if rigid else rest[None] * lengths[:, None]
                 if len(kids) == 1:
-                    joint(k, rest * length, rotation_here, d)
+                    joint(k, rest * lengths.mean(), rotation_here, d, moves)
                 else:
                     helper = _shortest_arc(rest, current)
                     emit(f"{s.joint_names[j]}.{s.joint_names[k]}", np.zeros(3), helper, rotation_here, d,
-                         lambda dd, rot, k=k, rest=rest, length=length: joint(k, rest * length, rot, dd))  # fmt: skip
+                         lambda dd, rot, k=k, rest=rest, lengths=lengths, moves=moves:
+                         joint(k, rest * lengths.mean(), rot, dd, moves))  # fmt: skip
 
-        emit(s.joint_names[j], offset, rotation, parent_rotation, depth, below)
+        emit(s.joint_names[j], offset, rotation, parent_rotation, depth, below, translation)
 
     joint(root, np.zeros(3), Rotation.identity(frames), 0)
     columns = []
-    for root_position, euler in channels:
-        if root_position is not None:
-            columns.append(root_position)
+    for translation, euler in channels:
+        if translation is not None:
+            columns.append(translation)
         columns.append(euler)
     values = np.concatenate(columns, axis=1)
     lines += ["MOTION", f"Frames: {frames}", f"Frame Time: {1.0 / motion.fps:.8f}"]
@@ -131,5 +143,5 @@ def format_bvh(motion: Motion) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_bvh(motion: Motion, path: str | Path) -> None:
-    write_bytes_atomic(Path(path), format_bvh(motion).encode())
+def write_bvh(motion: Motion, path: str | Path, rigid: bool = False) -> None:
+    write_bytes_atomic(Path(path), format_bvh(motion, rigid).encode())

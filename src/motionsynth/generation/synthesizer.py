@@ -9,6 +9,7 @@ import numpy as np
 import torch
 
 from motionsynth.core.errors import LabelError
+from motionsynth.core.skeleton import bone_lengths, set_bone_lengths
 from motionsynth.data.dataset import pose_sequences_to_motions
 from motionsynth.models import build_generator, rollout
 from motionsynth.training.distributed import select_device
@@ -43,8 +44,14 @@ class Synthesizer:
             )
         return self.spec.encode(labels)
 
-    def continue_normalised(self, prior: np.ndarray, control: np.ndarray, steps: int, seed: int = 0) -> np.ndarray:
-        """Normalised seeds (B, P, C) and controls (B, Y) -> (B, steps * F, C) generated frames."""
+    def continue_normalised(
+        self, prior: np.ndarray, control: np.ndarray, steps: int, seed: int = 0, keep_bones: bool = False
+    ) -> np.ndarray:
+        """Normalised seeds (B, P, C) and controls (B, Y) -> (B, steps * F, C) generated frames.
+
+        ``keep_bones``: after each generator call, rescale every bone to its mean length in the
+        seed (directions kept) before the frames are kept and fed back, so bone-length errors
+        cannot compound over long horizons. Off, the network's own output is returned."""
         noise_size = self.config.model.noise if self.config.model.kind != "lstm" else 0
         generator = torch.Generator().manual_seed(seed)
         prior_t = torch.as_tensor(prior, dtype=torch.float32, device=self.device)
@@ -54,8 +61,25 @@ class Synthesizer:
             if noise_size
             else None
         )
+        correct = self._bone_keeper(prior) if keep_bones else None
         with torch.no_grad():
-            return rollout(self.generator, prior_t, control_t, steps, noise).cpu().numpy()
+            return rollout(self.generator, prior_t, control_t, steps, noise, correct).cpu().numpy()
+
+    def _bone_keeper(self, prior: np.ndarray):
+        """A rollout correction that holds each sample's bones at their mean length in its seed."""
+        joints = self.skeleton.num_joints
+
+        def positions(frames: np.ndarray) -> np.ndarray:
+            return self.normaliser.inverse(frames).reshape(*frames.shape[:2], joints, 3)
+
+        reference = bone_lengths(positions(prior).astype(np.float64), self.skeleton.bones).mean(axis=1)
+
+        def correct(future: torch.Tensor) -> torch.Tensor:
+            fixed = set_bone_lengths(positions(future.cpu().numpy()), self.skeleton, reference[:, None])
+            normalised = self.normaliser.transform(fixed.reshape(*future.shape).astype(np.float32))
+            return torch.as_tensor(normalised, dtype=future.dtype, device=future.device)
+
+        return correct
 
     def labels_for(self, action: str | None = None, affect: str | None = None) -> dict:
         """Validated labels for the fields this run conditions on."""
@@ -91,12 +115,14 @@ class Synthesizer:
         seed: int = 0,
         seeds: np.ndarray | None = None,
         fps: float | None = None,
+        keep_bones: bool = False,
     ) -> list:
         """``count`` motions of ``seconds`` (seed frames included) for the given labels.
 
         Args:
             seeds: normalised seeds (count, P, C); default: training seeds stored in the
                 checkpoint for the labels. ``fps`` is the seeds' frame rate.
+            keep_bones: hold bone lengths at the seed's (see ``continue_normalised``).
         Returns:
             Motions in metres (canonical frame) with labels, model, run, step and seed in
             their metadata.
@@ -116,11 +142,12 @@ class Synthesizer:
             )
         steps = -(-(frames - c.prior) // c.future)
         control = np.repeat(one_hot[None], len(seeds), axis=0)
-        generated = self.continue_normalised(seeds, control, steps, seed=seed)
+        generated = self.continue_normalised(seeds, control, steps, seed=seed, keep_bones=keep_bones)
         sequences = np.concatenate([seeds, generated], axis=1)[:, :frames]
         return self.to_motions(
-            sequences, [dict(labels)] * len(seeds), [fps] * len(seeds), seed=seed, seed_frames=c.prior
-        )
+            sequences, [dict(labels)] * len(seeds), [fps] * len(seeds), seed=seed, seed_frames=c.prior,
+            keep_bones=keep_bones,
+        )  # fmt: skip
 
     def to_motions(self, sequences: np.ndarray, labels: list[dict], fps: list[float], **metadata) -> list:
         """Normalised (B, T, C) -> Motions in metres, with model, run and step in metadata."""
