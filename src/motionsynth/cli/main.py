@@ -18,6 +18,7 @@ from motionsynth.cli import export as export_commands
 from motionsynth.cli import generate as generate_commands
 from motionsynth.cli import quickstart as quickstart_commands
 from motionsynth.cli import render as render_commands
+from motionsynth.cli import reproduce as reproduce_commands
 from motionsynth.cli import train as train_commands
 from motionsynth.cli import view as view_commands
 from motionsynth.core.errors import MotionsynthError
@@ -38,6 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
     quickstart_commands.register(commands)
     generate_commands.register(commands)
     export_commands.register(commands)
+    reproduce_commands.register(commands)
     render_commands.register(commands)
     view_commands.register(commands)
     return parser

@@ -231,3 +231,42 @@ def load_prepared(path: str | Path) -> PreparedData:
         skeleton=Skeleton.from_dict(manifest["skeleton"]),
         manifest=manifest,
     )
+
+
+def subset(data: PreparedData, keep: np.ndarray, test: np.ndarray | None = None, source: str = "") -> PreparedData:
+    """The windows ``keep`` (indices) of ``data``, those in ``test`` (indices into ``data``)
+    marked as the test split and the rest as train, with the normaliser refitted on the new
+    train split: e.g. a generator fold that never sees its held-out subjects or windows."""
+    keep = np.asarray(keep)
+    is_test = np.isin(keep, np.asarray(test if test is not None else [], dtype=np.int64))
+    split = np.where(is_test, "test", "train")
+    if not (split == "train").any():
+        raise DataError("this subset leaves no training windows")
+    windows = data.windows[keep]
+    labels = {f: v[keep] for f, v in data.labels.items()}
+    subjects = data.subjects[keep]
+    counts: dict = {"windows": len(keep)}
+    for name in ("train", "test"):
+        chosen = split == name
+        counts[name] = {
+            "windows": int(chosen.sum()),
+            "subjects": len(set(subjects[chosen].tolist())),
+            **{f: dict(sorted(Counter(v[chosen].tolist()).items())) for f, v in labels.items()},
+        }
+    manifest = {
+        **data.manifest,
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "source": source or data.manifest.get("source", ""),
+        "test_subjects": sorted(set(subjects[is_test].tolist()) - set(subjects[~is_test].tolist())),
+        "counts": counts,
+    }
+    return PreparedData(
+        windows=windows,
+        subjects=subjects,
+        labels=labels,
+        split=split,
+        fps=data.fps[keep],
+        normaliser=Normaliser.fit(windows[split == "train"]),
+        skeleton=data.skeleton,
+        manifest=manifest,
+    )

@@ -69,3 +69,110 @@ def per_second_diagnostics(motion, reference_lengths: np.ndarray | None = None) 
             "finite": bool(np.isfinite(p[window]).all()),
         })  # fmt: skip
     return rows
+
+
+# --- Metrics of the evaluation (issue 6). Positions are (N, T, J, 3) in metres, Z up. ---
+
+
+def angle_triplets(skeleton) -> list[tuple[int, int, int]]:
+    """(a, joint, b) for every joint between two bones: the angle at ``joint`` between its
+    bones to ``a`` and ``b`` (elbows, knees, shoulders, hips, the neck between head and pelvis)."""
+    neighbours = {j: [] for j in range(skeleton.num_joints)}
+    for parent, child in skeleton.bones:
+        neighbours[parent].append(child)
+        neighbours[child].append(parent)
+    out = []
+    for joint, near in neighbours.items():
+        for i in range(len(near)):
+            for k in range(i + 1, len(near)):
+                out.append((near[i], joint, near[k]))
+    return out
+
+
+def joint_angles(positions: np.ndarray, skeleton) -> np.ndarray:
+    """(..., J, 3) -> (..., A) angles in degrees at the joints of :func:`angle_triplets`; scale-
+    and rotation-invariant (the paper's angle-space representation)."""
+    triplets = np.array(angle_triplets(skeleton))
+    p = np.asarray(positions, dtype=np.float64)
+    u = p[..., triplets[:, 0], :] - p[..., triplets[:, 1], :]
+    v = p[..., triplets[:, 2], :] - p[..., triplets[:, 1], :]
+    cos = (u * v).sum(-1) / np.maximum(np.linalg.norm(u, axis=-1) * np.linalg.norm(v, axis=-1), 1e-12)
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def mean_angle_curve(positions: np.ndarray, skeleton) -> np.ndarray:
+    """(N, T, J, 3) -> (T,): the mean joint angle per frame over joints and motions (Fig. 6)."""
+    return joint_angles(positions, skeleton).mean(axis=(0, 2))
+
+
+def angle_error_curve(generated: np.ndarray, truth: np.ndarray, skeleton) -> np.ndarray:
+    """(T,) mean over motions and joints of |angle(generated) - angle(truth)| per frame (degrees)."""
+    return np.abs(joint_angles(generated, skeleton) - joint_angles(truth, skeleton)).mean(axis=(0, 2))
+
+
+def position_error_curve(generated: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """(T,) mean joint distance (metres) to the ground-truth continuation at each frame."""
+    return np.linalg.norm(np.asarray(generated, np.float64) - truth, axis=-1).mean(axis=(0, 2))
+
+
+def motion_energy(positions: np.ndarray, fps: float) -> np.ndarray:
+    """(T-1,) mean joint speed (m/s) per frame over motions and joints: a collapse to a still
+    (mean) pose shows as energy falling towards zero."""
+    return np.linalg.norm(np.diff(np.asarray(positions, np.float64), axis=1), axis=-1).mean(axis=(0, 2)) * fps
+
+
+def jitter(positions: np.ndarray, fps: float) -> dict:
+    """Mean joint acceleration (m/s^2) and jerk (m/s^3) magnitudes, by finite differences."""
+    p = np.asarray(positions, np.float64)
+    acceleration = np.diff(p, n=2, axis=1) * fps**2
+    jerk = np.diff(p, n=3, axis=1) * fps**3
+    return {
+        "acceleration_m_per_s2": float(np.linalg.norm(acceleration, axis=-1).mean()),
+        "jerk_m_per_s3": float(np.linalg.norm(jerk, axis=-1).mean()),
+    }
+
+
+def foot_skating(positions: np.ndarray, fps: float, skeleton, contact_height: float = 0.05) -> float:
+    """Mean horizontal ankle speed (m/s) over the frames where that ankle is in ground contact:
+    within ``contact_height`` of the motion's lowest ankle height. Zero for planted feet.
+    (In the canonical body frame the pelvis stays over the origin, so a real stance foot moves
+    back at walking speed: compare generated with real values, not with zero.)"""
+    p = np.asarray(positions, np.float64)
+    ankles = [skeleton.index(n) for n in ("left_ankle", "right_ankle")]
+    feet = p[:, :, ankles]  # (N, T, 2, 3)
+    ground = feet[..., 2].min(axis=(1, 2), keepdims=True)  # (N, 1, 1)
+    contact = (feet[:, 1:, :, 2] - ground) < contact_height  # (N, T-1, 2), at the later frame
+    speed = np.linalg.norm(np.diff(feet[..., :2], axis=1), axis=-1) * fps
+    return float(speed[contact].mean()) if contact.any() else 0.0
+
+
+def bone_error_vs_seed(generated: np.ndarray, seed: np.ndarray, skeleton) -> float:
+    """:func:`bone_length_error` of generated frames against each motion's mean seed bones."""
+    reference = bone_lengths(np.asarray(seed, np.float64), skeleton.bones).mean(axis=1)
+    return bone_length_error(np.asarray(generated, np.float64), reference, skeleton.bones)
+
+
+# The registry: every metric of a generated continuation against its seed and ground truth.
+# Each takes (generated, truth, seed, skeleton, fps) with generated/truth (N, T, J, 3), seed
+# (N, P, J, 3), and returns a number or a curve over the frames.
+REGISTRY = {
+    "mean_angle_curve_deg": lambda g, t, s, sk, fps: mean_angle_curve(g, sk),
+    "angle_error_curve_deg": lambda g, t, s, sk, fps: angle_error_curve(g, t, sk),
+    "position_error_curve_m": lambda g, t, s, sk, fps: position_error_curve(g, t),
+    "energy_curve_m_per_s": lambda g, t, s, sk, fps: motion_energy(g, fps),
+    "bone_length_error": lambda g, t, s, sk, fps: bone_error_vs_seed(g, s, sk),
+    "foot_skating_m_per_s": lambda g, t, s, sk, fps: foot_skating(g, fps, sk),
+    "jitter": lambda g, t, s, sk, fps: jitter(g, fps),
+    "seam_jump_m": lambda g, t, s, sk, fps: float(
+        seam_jump(np.asarray(s, np.float64), np.asarray(g, np.float64)).mean()
+    ),
+}
+
+
+def motion_metrics(generated: np.ndarray, truth: np.ndarray, seed: np.ndarray, skeleton, fps: float) -> dict:
+    """Every registered metric; curves as lists."""
+    out = {}
+    for name, metric in REGISTRY.items():
+        value = metric(generated, truth, seed, skeleton, fps)
+        out[name] = value.tolist() if isinstance(value, np.ndarray) else value
+    return out

@@ -9,6 +9,7 @@ from motionsynth.models.config import ModelConfig
 from motionsynth.models.critic import Critic
 from motionsynth.models.generator import AttentionGenerator
 from motionsynth.models.lstm import LSTMGenerator
+from motionsynth.models.recognition import MotionCNN
 from motionsynth.models.rollout import rollout
 
 __all__ = [
@@ -17,6 +18,7 @@ __all__ = [
     "Critic",
     "LSTMGenerator",
     "ModelConfig",
+    "MotionCNN",
     "SelfAttention1d",
     "build_generator",
     "rollout",

@@ -1,0 +1,69 @@
+"""``motionsynth reproduce`` and ``motionsynth evaluate``: the paper's evaluation."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from motionsynth.core.atomic import check_parent, write_bytes_atomic
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser(
+        "reproduce",
+        help="train, evaluate and write the paper's report (Table I, scarcity, Figs. 6-7, standard metrics)",
+        description="Reproduce the paper's evaluation on the built-in SYNTHETIC library, or on a library folder with --data: "
+        "generators per subject-disjoint fold, the CNN classifier protocols (LOSO, stratified k-fold, 10 %% / 20 %% "
+        "scarcity) with Wilcoxon tests, angle curves, motion and standard metrics, 10 s / 30 s rollouts. Writes "
+        "DIR/report.md, DIR/report.html, DIR/results.json. Resumable: run the same command again to continue.",
+    )
+    parser.add_argument("--out", type=Path, required=True, help="folder for everything")
+    parser.add_argument("--preset", default="fast", help="smoke (minutes), fast (under an hour on 2 cores), paper")
+    parser.add_argument(
+        "--data", type=Path, help="a Body Movement Library folder (default: the built-in synthetic one)"
+    )
+    parser.add_argument(
+        "--label", default="action", help="what the classifiers recognise: action (the paper) or affect"
+    )
+    parser.add_argument("--strict", action="store_true", help="one generator per test fold instead of K = 5 groups")
+    parser.set_defaults(handler=run_reproduce)
+
+    parser = commands.add_parser(
+        "evaluate",
+        help="motion and standard metrics (FID, accuracy, diversity, multimodality) of one run",
+        description="Generate from the seeds of a prepared data set's test split (default: the run's own) and measure the "
+        "continuations against ground truth (angles, position error, bone lengths, foot skating, jitter, energy) and with "
+        "a recognition network trained on the real training split (FID, accuracy, diversity, multimodality).",
+    )
+    parser.add_argument("--run", type=Path, required=True, help="a run folder")
+    parser.add_argument("--data", type=Path, help="a prepared folder or a library folder (default: the run's data)")
+    parser.add_argument("--repetitions", type=int, default=20, help="repetitions of the standard metrics (default 20)")
+    parser.add_argument("--out", type=Path, required=True, help="output .json file")
+    parser.set_defaults(handler=run_evaluate)
+
+
+def run_reproduce(args: argparse.Namespace) -> int:
+    from motionsynth.workflows.reproduce import reproduce
+
+    check_parent(args.out)
+    reproduce(args.out, preset=args.preset, data=args.data, label=args.label, strict=args.strict)
+    return 0
+
+
+def run_evaluate(args: argparse.Namespace) -> int:
+    from motionsynth.core.errors import MotionsynthError
+    from motionsynth.workflows.reproduce import evaluate_run
+
+    if not (args.run / "config.json").is_file():
+        raise MotionsynthError(f"{args.run} is not a run folder (no config.json)")
+    if not 1 <= args.repetitions <= 1000:
+        raise MotionsynthError(f"--repetitions must be between 1 and 1000, got {args.repetitions}")
+    check_parent(args.out)
+    result = evaluate_run(args.run, data=args.data, repetitions=args.repetitions)
+    write_bytes_atomic(args.out, json.dumps(result, indent=1).encode())
+    g = result["standard"]["generated"]
+    print(f"FID {g['fid']['mean']:.3f} ± {g['fid']['ci95']:.3f} (real vs real {result['standard']['real']['fid_real_vs_real']['mean']:.3f}), "
+          f"accuracy {g['accuracy']['mean']:.3f}, diversity {g['diversity']['mean']:.3f}, multimodality {g['multimodality']['mean']:.3f}")  # fmt: skip
+    print(f"wrote {args.out}")
+    return 0
