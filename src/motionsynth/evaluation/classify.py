@@ -61,8 +61,13 @@ class Pool:
         self.clips = torch.as_tensor(np.ascontiguousarray(clips, dtype=np.float32))
         self.labels = torch.as_tensor(np.asarray(labels, dtype=np.int64))
         self.classes = tuple(classes)
-        c64 = self.clips.double()
-        self._sum, self._squares = c64.sum(dim=1), (c64 * c64).sum(dim=1)  # (N, C)
+        sums, squares = [], []
+        for start in range(0, len(self.clips), 4096):  # float64 in chunks: no pool-sized temporary
+            c64 = self.clips[start : start + 4096].double()
+            sums.append(c64.sum(dim=1))
+            squares.append((c64 * c64).sum(dim=1))
+        self._sum = torch.cat(sums) if sums else torch.zeros(0, clips.shape[2], dtype=torch.float64)  # (N, C)
+        self._squares = torch.cat(squares) if squares else torch.zeros_like(self._sum)
 
     def standardiser(self, index: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
         """Per-channel mean and spread over the frames of clips ``index`` (spread floored)."""

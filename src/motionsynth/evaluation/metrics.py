@@ -138,7 +138,9 @@ def foot_skating(positions: np.ndarray, fps: float, skeleton, contact_height: fl
     (In the canonical body frame the pelvis stays over the origin, so a real stance foot moves
     back at walking speed: compare generated with real values, not with zero.)"""
     p = np.asarray(positions, np.float64)
-    ankles = [skeleton.index(n) for n in ("left_ankle", "right_ankle")]
+    ankles = [skeleton.index(n) for n in ("left_ankle", "right_ankle") if n in skeleton.joint_names]
+    if not ankles:
+        return float("nan")
     feet = p[:, :, ankles]  # (N, T, 2, 3)
     ground = feet[..., 2].min(axis=(1, 2), keepdims=True)  # (N, 1, 1)
     contact = (feet[:, 1:, :, 2] - ground) < contact_height  # (N, T-1, 2), at the later frame

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import io
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -34,11 +35,14 @@ def gaussian(features: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def frechet(mu1: np.ndarray, s1: np.ndarray, mu2: np.ndarray, s2: np.ndarray) -> float:
-    root, _ = linalg.sqrtm(s1 @ s2, disp=False)
-    if not np.isfinite(root).all():  # near-singular product: regularise both (as in pytorch-fid)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        root = linalg.sqrtm(s1 @ s2)
+    if caught or not np.isfinite(root).all():
+        # a singular product (e.g. a feature that is always zero): regularise both, as pytorch-fid does
         eye = np.eye(len(s1)) * 1e-6
         root = linalg.sqrtm((s1 + eye) @ (s2 + eye))
-    root = root.real
+    root = np.real(root)
     return float(max(((mu1 - mu2) ** 2).sum() + np.trace(s1) + np.trace(s2) - 2.0 * np.trace(root), 0.0))
 
 

@@ -47,6 +47,15 @@ def select_device(name: str = "auto", local_rank: int = 0) -> torch.device:
     return torch.device(name)
 
 
+def local_rank() -> int:
+    return int(os.environ.get("LOCAL_RANK", "0"))
+
+
+def world() -> tuple[int, int]:
+    """(rank, world size) of this process in a torchrun launch; (0, 1) alone."""
+    return int(os.environ.get("RANK", "0")), int(os.environ.get("WORLD_SIZE", "1"))
+
+
 def setup(device_name: str = "auto") -> Context:
     """One process of a torchrun launch (or a single process): nccl on CUDA, gloo otherwise."""
     world = int(os.environ.get("WORLD_SIZE", "1"))

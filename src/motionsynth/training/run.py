@@ -36,7 +36,7 @@ from motionsynth.formats.npz import write_npz
 from motionsynth.models import rollout
 from motionsynth.training.checkpoint import checkpoints, latest_checkpoint, load_checkpoint, save_checkpoint
 from motionsynth.training.config import Config
-from motionsynth.training.distributed import Context, setup
+from motionsynth.training.distributed import Context, local_rank, select_device, setup
 from motionsynth.training.source import PairSource
 from motionsynth.training.trainers import AdversarialTrainer, SupervisedTrainer, Trainer
 
@@ -132,17 +132,27 @@ def _seed_bank(session: Session) -> dict:
     return {"field": field, "values": bank}
 
 
-def _broadcast(value):
-    if dist.is_initialized():
+def _broadcast(value, context: Context):
+    if context.distributed and dist.is_initialized():
         holder = [value]
         dist.broadcast_object_list(holder, src=0)
         return holder[0]
     return value
 
 
-def train(config: Config, data_path: str | Path, out_root: str | Path, *, progress: bool = True) -> Path:
+def _context(config: Config, alone: bool) -> Context:
+    """This process's place in a torchrun launch, or (``alone``) a world of its own: for
+    callers that spread whole runs over the ranks (reproduce) instead of one run."""
+    if alone:
+        return Context(rank=0, world=1, device=select_device(config.train.device, local_rank()))
+    return setup(config.train.device)
+
+
+def train(
+    config: Config, data_path: str | Path, out_root: str | Path, *, progress: bool = True, alone: bool = False
+) -> Path:
     """Train from scratch into a new numbered run folder under ``out_root``; returns it."""
-    context = setup(config.train.device)
+    context = _context(config, alone)
     if config.train.threads:
         torch.set_num_threads(config.train.threads)
     torch.manual_seed(config.train.seed)
@@ -151,12 +161,12 @@ def train(config: Config, data_path: str | Path, out_root: str | Path, *, progre
     if context.main:
         run = new_run_dir(Path(out_root), session.config.name)
         _write_run_files(run, session, Path(data_path))
-    run = Path(_broadcast(str(run) if run else None))
+    run = Path(_broadcast(str(run) if run else None, context))
     _loop(session, run, start=0, progress=progress)
     return run
 
 
-def resume(run: str | Path, *, iterations: int | None = None, progress: bool = True) -> Path:
+def resume(run: str | Path, *, iterations: int | None = None, progress: bool = True, alone: bool = False) -> Path:
     """Continue a run from its latest checkpoint (optionally to a new iteration count)."""
     run = Path(run)
     if not (run / "config.json").is_file():
@@ -164,7 +174,7 @@ def resume(run: str | Path, *, iterations: int | None = None, progress: bool = T
     config = Config.from_dict(json.loads((run / "config.json").read_text()))
     if iterations is not None:
         config = replace(config, train=replace(config.train, iterations=iterations))
-    context = setup(config.train.device)
+    context = _context(config, alone)
     if config.train.threads:
         torch.set_num_threads(config.train.threads)
     data_path = Path(json.loads((run / "data.json").read_text())["prepared"])

@@ -209,7 +209,7 @@ class AdversarialTrainer(Trainer):
         _frozen(classifier, True)
         totals: dict[str, float] = defaultdict(float)
         try:
-            for _ in range(self.config.train.n_generator):
+            for g in range(self.config.train.n_generator):
                 future = self.wrapped["generator"](seed, control, self._noise(len(prior)))
                 terms = {
                     "adversarial": losses.generator_adversarial_loss(critic(torch.cat([seed, future], 1))),
@@ -231,7 +231,7 @@ class AdversarialTrainer(Trainer):
                         _gradient_norm(self.networks["generator"]) / self.config.train.n_generator
                     )
                 self.optimisers["generator"].step()
-                self._update_average()
+                self._update_average((iteration - 1) * self.config.train.n_generator + g + 1)
                 for k, v in terms.items():
                     totals[f"generator/{k}"] += float(v.detach()) / self.config.train.n_generator
                 totals["generator/loss"] += float(loss.detach()) / self.config.train.n_generator
@@ -242,11 +242,16 @@ class AdversarialTrainer(Trainer):
         return dict(totals)
 
     @torch.no_grad()
-    def _update_average(self) -> None:
-        """Exponential moving average of the generator's weights (train.ema), used to sample."""
+    def _update_average(self, updates: int) -> None:
+        """Exponential moving average of the generator's weights (train.ema), used to sample.
+
+        ``updates``: generator updates so far, this one included. The decay warms up as
+        min(ema, (1 + n) / (10 + n)) (as TensorFlow's ExponentialMovingAverage with
+        num_updates), so a short run's average is not dominated by the initial weights: with a
+        fixed 0.999, 67 % of the average after 400 iterations would still be the random start."""
         if not self.config.train.ema:
             return
-        decay = self.config.train.ema
+        decay = min(self.config.train.ema, (1.0 + updates) / (10.0 + updates))
         for average, current in zip(self.average.parameters(), self.networks["generator"].parameters()):
             average.lerp_(current, 1.0 - decay)
         for average, current in zip(self.average.buffers(), self.networks["generator"].buffers()):

@@ -41,6 +41,7 @@ from motionsynth.evaluation.standard import standard_metrics
 from motionsynth.generation import Synthesizer
 from motionsynth.training.checkpoint import checkpoints, load_checkpoint
 from motionsynth.training.config import Config
+from motionsynth.training.distributed import world as distributed_world
 from motionsynth.training.run import resume, train
 
 ABLATIONS = {
@@ -94,10 +95,26 @@ class Context:
     progress: bool
     source: str
     timings: dict = field(default_factory=dict)
+    rank: int = 0
+    world: int = 1
+
+    @property
+    def main(self) -> bool:
+        return self.rank == 0
 
     def say(self, text: str) -> None:
-        if self.progress:
+        if self.progress and self.main:
             print(text, flush=True)
+
+    def barrier(self) -> None:
+        if self.world > 1:
+            import torch.distributed as dist
+
+            dist.barrier()
+
+    def mine(self, items: list) -> list:
+        """This rank's share of ``items`` (every item, alone)."""
+        return items[self.rank :: self.world]
 
 
 def reproduce(
@@ -118,25 +135,43 @@ def reproduce(
     out.mkdir(parents=True, exist_ok=True)
     p = PRESETS[preset]
     source = str(Path(data).resolve()) if data else f"synthetic:subjects={p.subjects},seed=0"
-    ctx = Context(out, p, label, strict, progress, source)
-    _check_settings(ctx)
+    rank, world = distributed_world()
+    ctx = Context(out, p, label, strict, progress, source, rank=rank, world=world)
+    if world > 1:
+        import torch.distributed as dist
+
+        if not dist.is_initialized():
+            dist.init_process_group(backend="gloo")  # barriers only; each run trains alone
+    if ctx.main:
+        _check_settings(ctx)
+    ctx.barrier()
     started = time.time()
     ctx.say(f"[1/5] data ({source})")
+    if ctx.main:
+        windows = _timed(ctx, "data", _data, ctx, data)
+    ctx.barrier()
     windows = _timed(ctx, "data", _data, ctx, data)
     models = _models(p, label)
     protocols = {
         "loso": loso(windows.subjects, p.generator_folds, 0, strict),
         "kfold": kfold(windows.labels[label], p.kfold, p.generator_folds, 0, strict),
     }
-    runs, synthetic = {}, {}
-    ctx.say(f"[2/5] generators: {len(models)} models x {sum(len(h) for _, h in protocols.values())} folds")
+    ctx.say(f"[2/5] generators: {len(models)} models x {sum(len(h) for _, h in protocols.values())} folds"
+            + (f", spread over {world} processes" if world > 1 else ""))  # fmt: skip
+    jobs = []
     for protocol, (folds, held) in protocols.items():
         check_leakage(folds, held)
-        for key, (_, config) in models.items():
-            for j, hold in enumerate(held):
-                folder = out / "generators" / protocol / key / f"fold-{j}"
-                run = runs[protocol, key, j] = _timed(ctx, "generators", _generator, ctx, folder, windows, hold, config)
-                synthetic[protocol, key, j] = _timed(ctx, "synthesis", _synthesise, folder, run, windows)
+        jobs += [(protocol, key, j, hold, config) for key, (_, config) in models.items() for j, hold in enumerate(held)]
+    for protocol, key, j, hold, config in ctx.mine(jobs):
+        folder = out / "generators" / protocol / key / f"fold-{j}"
+        run = _timed(ctx, "generators", _generator, ctx, folder, windows, hold, config)
+        _timed(ctx, "synthesis", _synthesise, folder, run, windows)
+    ctx.barrier()
+    runs, synthetic = {}, {}
+    for protocol, key, j, hold, config in jobs:  # all finished now: read them back
+        folder = out / "generators" / protocol / key / f"fold-{j}"
+        runs[protocol, key, j] = _generator(ctx, folder, windows, hold, config)
+        synthetic[protocol, key, j] = _synthesise(folder, runs[protocol, key, j], windows)
     ctx.say("[3/5] classifiers")
     classification = {
         protocol: _timed(ctx, "classifiers", _classify, ctx, protocol, folds, windows, synthetic, list(models))
@@ -144,6 +179,9 @@ def reproduce(
     }
     ctx.say("[4/5] metrics and rollouts")
     first = {k: runs["loso", k, 0] for k in models}
+    if not ctx.main:
+        ctx.barrier()  # rank 0 measures and writes the report
+        return {}
     evaluation = _timed(ctx, "metrics", _evaluate_models, ctx, windows, protocols["loso"][1][0], first)
     ctx.say("[5/5] report")
     from motionsynth.workflows.report import write_report
@@ -164,6 +202,7 @@ def reproduce(
     }  # fmt: skip
     write_report(out, results)
     ctx.say(f"report: {out / 'report.md'}, {out / 'report.html'}, {out / 'results.json'}")
+    ctx.barrier()
     return results
 
 
@@ -269,14 +308,14 @@ def _generator(ctx: Context, folder: Path, data: PreparedData, held: np.ndarray,
     started = [r for r in runs if checkpoints(r)]
     if started:
         ctx.say(f"  resuming {started[-1]}")
-        run = resume(started[-1], progress=ctx.progress)
+        run = resume(started[-1], progress=ctx.progress, alone=True)
     else:
         ctx.say(f"  training {folder.relative_to(ctx.out)} ({config.train.iterations} iterations)")
-        run = train(config, prepared, folder / "runs", progress=ctx.progress)
+        run = train(config, prepared, folder / "runs", progress=ctx.progress and ctx.main, alone=True)
     step = int(load_checkpoint(checkpoints(run)[-1])["step"])
     if step < config.train.iterations:
         raise DataError(f"{run} stopped at iteration {step} of {config.train.iterations}")
-    write_bytes_atomic(done, json.dumps({"run": str(run), "step": step}).encode())
+    write_bytes_atomic(done, json.dumps({"run": str(run), "step": step, "rank": ctx.rank}).encode())
     return run
 
 
@@ -358,7 +397,7 @@ def _classify(ctx: Context, protocol: str, folds, data: PreparedData, synthetic:
                 )
                 meta.append((name, fold, fraction))
     ctx.say(f"  {protocol}: {len(tasks)} classifiers ({len(folds)} folds), {p.classifier.steps} steps each, batched")
-    predictions = train_batched(pool, tasks, p.classifier, progress=ctx.progress, desc=f"{protocol} classifiers")
+    predictions = _train_spread(ctx, protocol, pool, tasks)
     sets: dict = {}
     for (name, fold, fraction), predicted in zip(meta, predictions, strict=True):
         f1 = f1_per_class(y[fold.test], predicted, len(classes))
@@ -390,9 +429,33 @@ def _classify(ctx: Context, protocol: str, folds, data: PreparedData, synthetic:
         "wilcoxon": tests,
         "classifier": asdict(p.classifier),
     }  # fmt: skip
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_bytes_atomic(path, json.dumps(result, indent=1).encode())
+    if ctx.main:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_bytes_atomic(path, json.dumps(result, indent=1).encode())
+    ctx.barrier()
     return result
+
+
+def _train_spread(ctx: Context, protocol: str, pool: Pool, tasks: list[Task]) -> list[np.ndarray]:
+    """The tasks' predictions; under torchrun each rank trains its share of the chunks and the
+    ranks swap results through files (a model's result does not depend on its batch-mates)."""
+    config = ctx.preset.classifier
+    if ctx.world == 1:
+        return train_batched(pool, tasks, config, progress=ctx.progress, desc=f"{protocol} classifiers")
+    parts = ctx.out / "classify" / "parts"
+    parts.mkdir(parents=True, exist_ok=True)
+    chunks = [tasks[i : i + config.chunk] for i in range(0, len(tasks), config.chunk)]
+    for number in ctx.mine(list(range(len(chunks)))):
+        predicted = train_batched(pool, chunks[number], config, progress=ctx.progress and ctx.main)
+        buffer = io.BytesIO()
+        np.savez(buffer, *predicted)
+        write_bytes_atomic(parts / f"{protocol}-{number}.npz", buffer.getvalue())
+    ctx.barrier()
+    out = []
+    for number, chunk in enumerate(chunks):
+        with np.load(parts / f"{protocol}-{number}.npz") as archive:
+            out += [archive[f"arr_{i}"] for i in range(len(chunk))]
+    return out
 
 
 # --- stage 4: metrics ----------------------------------------------------------------------
