@@ -127,9 +127,11 @@ def jitter(positions: np.ndarray, fps: float) -> dict:
     acceleration = np.diff(p, n=2, axis=1) * fps**2
     jerk = np.diff(p, n=3, axis=1) * fps**3
     return {
-        "acceleration_m_per_s2": float(np.linalg.norm(acceleration, axis=-1).mean()),
-        "jerk_m_per_s3": float(np.linalg.norm(jerk, axis=-1).mean()),
-    }
+        "acceleration_m_per_s2": float(np.linalg.norm(acceleration, axis=-1).mean())
+        if acceleration.size
+        else float("nan"),
+        "jerk_m_per_s3": float(np.linalg.norm(jerk, axis=-1).mean()) if jerk.size else float("nan"),
+    }  # fewer than 3 (4) frames: undefined
 
 
 def foot_skating(positions: np.ndarray, fps: float, skeleton, contact_height: float = 0.05) -> float:
