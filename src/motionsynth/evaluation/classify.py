@@ -99,17 +99,23 @@ def train_sequential(
     """Train each task's model alone; returns each task's predicted labels on its test clips."""
     predictions = []
     for task in tqdm(tasks, desc="classifiers", unit="model", disable=not progress or None, leave=False):
-        model = new_model(task, pool, config)
-        mean, std = pool.standardiser(task.train)
-        optimiser = torch.optim.Adam(model.parameters(), lr=config.lr)
-        for index in minibatches(task, config.steps, config.batch_size):
-            index = torch.as_tensor(index)
-            loss = F.cross_entropy(model((pool.clips[index] - mean) / std), pool.labels[index])
-            optimiser.zero_grad(set_to_none=True)
-            loss.backward()
-            optimiser.step()
+        model, mean, std = _fit(pool, task, config)
         predictions.append(_predict(model, pool, task, mean, std))
     return predictions
+
+
+def _fit(pool: Pool, task: Task, config: ClassifierConfig) -> tuple[MotionCNN, torch.Tensor, torch.Tensor]:
+    """One model trained alone on its task; with its input standardisation."""
+    model = new_model(task, pool, config)
+    mean, std = pool.standardiser(task.train)
+    optimiser = torch.optim.Adam(model.parameters(), lr=config.lr)
+    for index in minibatches(task, config.steps, config.batch_size):
+        index = torch.as_tensor(index)
+        loss = F.cross_entropy(model((pool.clips[index] - mean) / std), pool.labels[index])
+        optimiser.zero_grad(set_to_none=True)
+        loss.backward()
+        optimiser.step()
+    return model, mean, std
 
 
 def train_batched(
@@ -155,15 +161,6 @@ def _predict(forward, pool: Pool, task: Task, mean: torch.Tensor, std: torch.Ten
 
 def fit_one(pool: Pool, train: np.ndarray, config: ClassifierConfig, seed: int = 0):
     """One trained model and its standardiser, e.g. the recognition network of the metrics."""
-    task = Task("recogniser", np.asarray(train), np.zeros(0, dtype=np.int64), seed)
-    model = new_model(task, pool, config)
-    mean, std = pool.standardiser(task.train)
-    optimiser = torch.optim.Adam(model.parameters(), lr=config.lr)
-    for index in minibatches(task, config.steps, config.batch_size):
-        index = torch.as_tensor(index)
-        loss = F.cross_entropy(model((pool.clips[index] - mean) / std), pool.labels[index])
-        optimiser.zero_grad(set_to_none=True)
-        loss.backward()
-        optimiser.step()
+    model, mean, std = _fit(pool, Task("recogniser", np.asarray(train), np.zeros(0, dtype=np.int64), seed), config)
     model.eval()
     return model, mean, std
