@@ -10,7 +10,6 @@ its real-data feature statistics are cached on disk under a hash of everything t
 from __future__ import annotations
 
 import hashlib
-import io
 import warnings
 from pathlib import Path
 
@@ -18,7 +17,7 @@ import numpy as np
 import torch
 from scipy import linalg
 
-from motionsynth.core.atomic import write_bytes_atomic
+from motionsynth.core.atomic import write_arrays_atomic
 from motionsynth.core.errors import DataError
 
 
@@ -110,10 +109,8 @@ def cached_features(cache: Path, key: str, compute) -> dict:
         except (OSError, ValueError):
             pass  # unreadable: compute again and overwrite
     values = compute()
-    buffer = io.BytesIO()
-    np.savez(buffer, **values)
     cache.mkdir(parents=True, exist_ok=True)
-    write_bytes_atomic(path, buffer.getvalue())
+    write_arrays_atomic(path, **values)
     return values
 
 

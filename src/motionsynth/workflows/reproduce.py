@@ -14,7 +14,6 @@ Stages (each keeps its results in ``out`` and is skipped when they are there):
 
 from __future__ import annotations
 
-import io
 import json
 import time
 import zlib
@@ -23,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from motionsynth.core.atomic import write_bytes_atomic
+from motionsynth.core.atomic import write_arrays_atomic, write_bytes_atomic
 from motionsynth.core.errors import ConfigError, DataError
 from motionsynth.data.prepare import PreparedData, PrepareOptions, load_prepared, prepare, save_prepared, subset
 from motionsynth.evaluation import metrics
@@ -147,10 +146,9 @@ def reproduce(
     ctx.barrier()
     started = time.time()
     ctx.say(f"[1/5] data ({source})")
-    if ctx.main:
-        windows = _timed(ctx, "data", _data, ctx, data)
+    windows = _timed(ctx, "data", _data, ctx, data) if ctx.main else None
     ctx.barrier()
-    windows = _timed(ctx, "data", _data, ctx, data)
+    windows = windows if windows is not None else _data(ctx, data)  # the other ranks read rank 0's
     models = _models(p, label)
     protocols = {
         "loso": loso(windows.subjects, p.generator_folds, 0, strict),
@@ -162,16 +160,18 @@ def reproduce(
     for protocol, (folds, held) in protocols.items():
         check_leakage(folds, held)
         jobs += [(protocol, key, j, hold, config) for key, (_, config) in models.items() for j, hold in enumerate(held)]
-    for protocol, key, j, hold, config in ctx.mine(jobs):
-        folder = out / "generators" / protocol / key / f"fold-{j}"
-        run = _timed(ctx, "generators", _generator, ctx, folder, windows, hold, config)
-        _timed(ctx, "synthesis", _synthesise, folder, run, windows)
-    ctx.barrier()
     runs, synthetic = {}, {}
-    for protocol, key, j, hold, config in jobs:  # all finished now: read them back
+    mine = ctx.mine(jobs)
+    for protocol, key, j, hold, config in mine:
         folder = out / "generators" / protocol / key / f"fold-{j}"
-        runs[protocol, key, j] = _generator(ctx, folder, windows, hold, config)
-        synthetic[protocol, key, j] = _synthesise(folder, runs[protocol, key, j], windows)
+        run = runs[protocol, key, j] = _timed(ctx, "generators", _generator, ctx, folder, windows, hold, config)
+        synthetic[protocol, key, j] = _timed(ctx, "synthesis", _synthesise, folder, run, windows)
+    ctx.barrier()
+    for protocol, key, j, hold, config in jobs:  # the other ranks' jobs are finished now: read them
+        if (protocol, key, j) not in runs:
+            folder = out / "generators" / protocol / key / f"fold-{j}"
+            runs[protocol, key, j] = _generator(ctx, folder, windows, hold, config)
+            synthetic[protocol, key, j] = _synthesise(folder, runs[protocol, key, j], windows)
     ctx.say("[3/5] classifiers")
     classification = {
         protocol: _timed(ctx, "classifiers", _classify, ctx, protocol, folds, windows, synthetic, list(models))
@@ -319,12 +319,6 @@ def _generator(ctx: Context, folder: Path, data: PreparedData, held: np.ndarray,
     return run
 
 
-def _save_array(path: Path, array: np.ndarray) -> None:
-    buffer = io.BytesIO()
-    np.save(buffer, array)
-    write_bytes_atomic(path, buffer.getvalue())
-
-
 def generate_for_windows(synthesizer: Synthesizer, data: PreparedData, index: np.ndarray, seed: int = 0) -> np.ndarray:
     """(len(index), W - P, J, 3) metres: each window's continuation of its first P frames,
     conditioned on that window's labels."""
@@ -343,15 +337,27 @@ def generate_for_windows(synthesizer: Synthesizer, data: PreparedData, index: np
 
 
 def _synthesise(folder: Path, run: Path, data: PreparedData) -> np.ndarray:
-    path = folder / "synthetic.npy"
+    path = folder / "synthetic.npz"
     if path.is_file():
-        return np.load(path, allow_pickle=False)
+        with np.load(path, allow_pickle=False) as archive:
+            return archive["clips"]
     clips = generate_for_windows(Synthesizer.from_run(run), data, np.arange(len(data.windows)))
-    _save_array(path, clips)
+    write_arrays_atomic(path, clips=clips)
     return clips
 
 
 # --- stage 3: classifiers ------------------------------------------------------------------
+
+
+def _classes(data: PreparedData, label: str) -> tuple[list[str], np.ndarray]:
+    """The sorted values of ``label`` and each window's index among them."""
+    classes = sorted(set(data.labels[label].tolist()))
+    return classes, np.array([classes.index(v) for v in data.labels[label]])
+
+
+def _flat(positions: np.ndarray) -> np.ndarray:
+    """(N, T, J, 3) -> (N, T, 3J): the classifiers' input layout."""
+    return positions.reshape(*positions.shape[:2], -1)
 
 
 def set_name(key: str | None, mix: str, fraction: float) -> str:
@@ -365,16 +371,15 @@ def _classify(ctx: Context, protocol: str, folds, data: PreparedData, synthetic:
     if path.is_file():
         return json.loads(path.read_text())
     p = ctx.preset
-    classes = sorted(set(data.labels[ctx.label].tolist()))
-    y = np.array([classes.index(v) for v in data.labels[ctx.label]])
-    prior = data.windows.shape[1] - synthetic[protocol, keys[0], 0].shape[1]
+    classes, y = _classes(data, ctx.label)
     n = len(data.windows)
-    clips = [data.windows[:, prior:].reshape(n, -1, data.windows.shape[2] * 3)]
+    prior = data.windows.shape[1] - synthetic[protocol, keys[0], 0].shape[1]
+    clips = [_flat(data.windows[:, prior:])]
     offset = {}
     for key in keys:
         for j in range(max(f.generator for f in folds) + 1):
             offset[key, j] = n * len(clips)
-            clips.append(synthetic[protocol, key, j].reshape(n, -1, data.windows.shape[2] * 3))
+            clips.append(_flat(synthetic[protocol, key, j]))
     pool = Pool(np.concatenate(clips), np.tile(y, len(clips)), classes)
     del clips
     fractions = (1.0, *p.scarcity) if protocol == "loso" else (1.0,)
@@ -447,9 +452,7 @@ def _train_spread(ctx: Context, protocol: str, pool: Pool, tasks: list[Task]) ->
     chunks = [tasks[i : i + config.chunk] for i in range(0, len(tasks), config.chunk)]
     for number in ctx.mine(list(range(len(chunks)))):
         predicted = train_batched(pool, chunks[number], config, progress=ctx.progress and ctx.main)
-        buffer = io.BytesIO()
-        np.savez(buffer, *predicted)
-        write_bytes_atomic(parts / f"{protocol}-{number}.npz", buffer.getvalue())
+        write_arrays_atomic(parts / f"{protocol}-{number}.npz", **{f"arr_{i}": p for i, p in enumerate(predicted)})
     ctx.barrier()
     out = []
     for number, chunk in enumerate(chunks):
@@ -487,9 +490,8 @@ def evaluate_generator(
         "energy_generated_m_per_s": metrics.motion_energy(generated, fps_all).tolist(),
         "energy_truth_m_per_s": metrics.motion_energy(truth, fps_all).tolist(),
     }
-    classes = sorted(set(data.labels[label].tolist()))
-    y = np.array([classes.index(v) for v in data.labels[label]])
-    flat = data.windows[:, prior:].reshape(len(data.windows), -1, skeleton.num_joints * 3)
+    classes, y = _classes(data, label)
+    flat = _flat(data.windows[:, prior:])
     pool = Pool(flat[train], y[train], classes)
     recogniser, mean, std = fit_one(pool, np.arange(len(train)), classifier, seed=0)
 
@@ -499,7 +501,7 @@ def evaluate_generator(
     def sample(rep: int):
         again = rep > 0 and stochastic
         clips = generate_for_windows(synthesizer, data, test, seed=1 + rep * 100003) if again else generated
-        return clips.reshape(len(test), -1, skeleton.num_joints * 3), y[test]
+        return _flat(clips), y[test]
 
     standard = standard_metrics(recogniser, mean, std, flat[test], y[test], sample, repetitions, cache)
     horizons = {
@@ -551,9 +553,11 @@ def _rollouts(ctx: Context, key: str, synthesizer: Synthesizer) -> dict:
     figures = ctx.out / "figures"
     figures.mkdir(exist_ok=True)
     for seconds in ctx.preset.rollout_seconds:
-        motions = [synthesizer.sample(action=a, seconds=seconds, count=1, seed=0)[0] for a in synthesizer.spec.vocab["action"]] if synthesizer.spec.fields == ("action",) else [
-            synthesizer.sample(action=a, affect="neutral", seconds=seconds, count=1, seed=0)[0] for a in synthesizer.spec.vocab["action"]
-        ]  # fmt: skip
+        affect = "neutral" if "affect" in synthesizer.spec.fields else None
+        motions = [
+            synthesizer.sample(action=a, affect=affect, seconds=seconds, count=1, seed=0)[0]
+            for a in synthesizer.spec.vocab["action"]
+        ]
         rows = {m.labels["action"]: metrics.per_second_diagnostics(m) for m in motions}
         last = {a: r[-min(5, len(r)) :] for a, r in rows.items()}
         entry = {
