@@ -102,6 +102,8 @@ def test_bad_input_is_one_line(tmp_path, capsys):
     assert "unknown preset 'huge'; valid: smoke, fast, paper" in capsys.readouterr().err
     assert main(["reproduce", "--out", str(tmp_path / "no" / "such" / "r")]) == 2
     assert "does not exist" in capsys.readouterr().err
+    assert main(["reproduce", "--data", str(tmp_path / "nothing"), "--out", str(tmp_path / "r")]) == 2
+    assert "is not a folder" in capsys.readouterr().err
     assert main(["evaluate", "--run", str(tmp_path), "--out", str(tmp_path / "m.json")]) == 2
     assert "not a run folder" in capsys.readouterr().err
     assert not (tmp_path / "m.json").exists() and not (tmp_path / "r").exists()

@@ -130,6 +130,8 @@ def reproduce(
         raise ConfigError(f"unknown preset {preset!r}; valid: {', '.join(PRESETS)}")
     if label not in ("action", "affect"):
         raise ConfigError(f"--label must be action or affect, got {label!r}")
+    if data is not None and not Path(data).is_dir():
+        raise DataError(f"--data {data} is not a folder (expected a Body Movement Library folder)")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     p = PRESETS[preset]
@@ -214,10 +216,11 @@ def _timed(ctx: Context, stage: str, fn, *args):
 
 
 def _check_settings(ctx: Context) -> None:
-    """An existing output folder must have been made with the same settings (or be empty)."""
+    """An output folder that holds results must have been made with the same settings; one
+    whose first stage never finished (e.g. unreadable --data) takes the new ones."""
     settings = {"preset": ctx.preset.name, "label": ctx.label, "strict": ctx.strict, "source": ctx.source}
     path = ctx.out / "settings.json"
-    if path.is_file():
+    if path.is_file() and (ctx.out / "data" / "prepared").is_dir():
         before = json.loads(path.read_text())
         if before != settings:
             changed = ", ".join(f"{k} {before.get(k)!r} -> {v!r}" for k, v in settings.items() if before.get(k) != v)
