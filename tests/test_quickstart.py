@@ -14,9 +14,15 @@ def test_quickstart_end_to_end_with_tiny_networks(tmp_path, capsys):
     report = json.loads((tmp_path / "quickstart.json").read_text())
     assert set(report["checks"]) == {
         "bone_length_error_below_5_percent", "seam_jump_at_most_twice_real_step",
-        "temporal_spread_at_least_half_real", "classifier_agrees_80_percent",
+        "temporal_spread_at_least_half_real", "real_data_recogniser_agrees_80_percent",
+        "rollout_30s_bones_within_half_percent", "rollout_30s_acceleration_within_0.67_1.5x_real",
+        "rollout_30s_energy_within_0.67_1.5x_real", "rollout_30s_alive",
     }  # fmt: skip
-    assert set(report["per_action"]) == {"knock", "lift", "throw", "walk"}
+    assert set(report["per_action"]) == set(report["rollouts_30s"]) == {"knock", "lift", "throw", "walk"}
+    assert report["recogniser"]["trained_on"] == "real training split only"
+    # an untrained paper-algorithm model: its free positions drift, and the checks must say so
+    assert not report["checks"]["rollout_30s_bones_within_half_percent"]
+    assert all(r["frames"] >= 29 * r["fps"] for r in report["rollouts_30s"].values())
     from motionsynth import load_many
 
     samples = load_many(tmp_path / "samples.npz")
@@ -27,9 +33,8 @@ def test_quickstart_end_to_end_with_tiny_networks(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_quickstart_preset_meets_its_checks(tmp_path):
-    """The real main job (about 5 minutes on 2 cores): held-out subjects' seeds must give
-    bones within 5 %, a seam no larger than twice the real frame step, living motion, and
-    the requested action by the run's classifier in 80 % of futures."""
+    """The real main job (about 6 minutes on 2 cores): every check of the quickstart, against
+    held-out real data (docs/improved-model.md)."""
     report = quickstart(tmp_path, progress=False)
     assert report["all_checks_pass"], report["summary"]
     assert {"viewer", "gif", "pose_strip"} <= set(report["pictures"])

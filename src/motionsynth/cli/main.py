@@ -13,6 +13,7 @@ import warnings
 from collections.abc import Sequence
 
 from motionsynth import __version__
+from motionsynth.cli import compare as compare_commands
 from motionsynth.cli import data as data_commands
 from motionsynth.cli import export as export_commands
 from motionsynth.cli import generate as generate_commands
@@ -40,6 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
     generate_commands.register(commands)
     export_commands.register(commands)
     reproduce_commands.register(commands)
+    compare_commands.register(commands)
     render_commands.register(commands)
     view_commands.register(commands)
     return parser

@@ -9,18 +9,23 @@ from pathlib import Path
 def register(commands: argparse._SubParsersAction) -> None:
     parser = commands.add_parser(
         "quickstart",
-        help="synthesise data, train the Attention WGAN-GP on the CPU, generate and check samples",
+        help="synthesise data, train the improved Attention WGAN-GP on the CPU, generate and check samples",
         description="The main job on a fresh install: build the built-in SYNTHETIC library, prepare it (6 subjects held out), "
-        "train the Attention WGAN-GP with the CPU-sized quickstart preset, generate samples of every action from held-out "
-        "subjects' seeds, and check them. Writes DIR/prepared, DIR/runs/NNNNN-quickstart, DIR/samples.npz, DIR/quickstart.json.",
+        "train the improved Attention WGAN-GP (skeleton-exact, trained on its own rollouts) with its CPU-sized preset, generate "
+        "samples of every action from held-out subjects' seeds, and check them against held-out real data (a recogniser trained "
+        "on real data only, 30 s rollouts). Writes DIR/prepared, DIR/runs/NNNNN-improved, DIR/samples.npz, DIR/quickstart.json.",
     )
     parser.add_argument(
         "--out", type=Path, default=Path("quickstart"), help="folder for everything (default ./quickstart)"
     )
     parser.add_argument(
-        "--iterations", type=int, help="Algorithm 1 iterations (default: the preset's); fewer for a smoke test"
+        "--iterations", type=int, help="training iterations (default: the preset's); fewer for a smoke test"
     )
-    parser.add_argument("--config", default="quickstart", help="preset or TOML file (default quickstart)")
+    parser.add_argument(
+        "--config",
+        default="improved",
+        help="preset or TOML file (default improved; quickstart = the paper's algorithm, CPU-sized)",
+    )
     parser.add_argument("--no-pictures", action="store_true", help="skip the GIF, pose strip and viewer page")
     parser.set_defaults(handler=run_quickstart)
 

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+
+from motionsynth.core.errors import ConfigError
+
+KINDS = ("attention", "kinematic", "lstm")
 
 
 @dataclass(frozen=True)
@@ -13,6 +17,7 @@ class ModelConfig:
     the paper's T = 25 frames. ``attention=False`` is the WGAN-GP ablation; ``noise`` is the
     size of the noise vector at the bottleneck (0 = the deterministic literal model, NOTES.md
     point 4); ``residual=True`` makes the generator predict offsets from the last seed frame.
+    ``kind="kinematic"`` is the improved, skeleton-exact generator (models/kinematic.py).
     """
 
     kind: str = "attention"
@@ -31,3 +36,24 @@ class ModelConfig:
     lstm_hidden: int = 256
     lstm_layers: int = 2
     attention_reduction: int = 8
+    skeleton: str = "bml15"  # the kinematic generator's tree (core.skeleton.SKELETONS)
+    kinematic_output: str = "offset"  # kinematic generator: "offset" from the last pose or "velocity" changes
+    smoothing: float = 0.0  # kinematic generator: Gaussian sigma (frames) over its raw outputs; 0 = off
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ConfigError(f"model.kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, int) and not isinstance(value, bool) and f.name != "noise" and value < 1:
+                raise ConfigError(f"model.{f.name} must be at least 1, got {value}")
+        if self.kinematic_output not in ("offset", "velocity"):
+            raise ConfigError(f"model.kinematic_output must be 'offset' or 'velocity', got {self.kinematic_output!r}")
+        if not 0.0 <= self.smoothing <= 10.0:
+            raise ConfigError(f"model.smoothing must be between 0 and 10 frames, got {self.smoothing}")
+        if self.noise < 0:
+            raise ConfigError(f"model.noise must not be negative, got {self.noise}")
+        if self.prior < 4:
+            raise ConfigError(
+                f"model.prior must be at least 4 frames (the encoder's stride-2 convolution), got {self.prior}"
+            )

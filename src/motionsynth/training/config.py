@@ -32,12 +32,15 @@ class LossConfig:
     blend: float = 1.0
     classification: float = 1.0
     skeleton_form: str = "length"  # "length" (default, NOTES.md point 3), "relative", or "vector" (Eq. 9 literally)
+    blend_form: str = "position"  # "position" (Eq. 10) or "velocity" (first frame vs the seed's constant-velocity step)
 
     def __post_init__(self) -> None:
         if self.skeleton_form not in ("length", "relative", "vector"):
             raise ConfigError(
                 f"loss.skeleton_form must be 'length', 'relative' or 'vector', got {self.skeleton_form!r}"
             )
+        if self.blend_form not in ("position", "velocity"):
+            raise ConfigError(f"loss.blend_form must be 'position' or 'velocity', got {self.blend_form!r}")
         if min(self.gradient_penalty, self.skeleton, self.blend, self.classification) < 0:
             raise ConfigError("loss weights must not be negative")
 
@@ -62,6 +65,11 @@ class TrainConfig:
     tensorboard: bool = False
     threads: int = 0  # torch CPU threads; 0 leaves torch's default
     ema: float = 0.0  # decay of an exponential moving average of the generator's weights; 0 = off
+    max_seconds: float = 0.0  # stop (with a checkpoint) after this much training time; 0 = no limit
+    algorithm: str = "paper"  # "paper" (Algorithm 1) or "rollout" (the improved trainer, training/rollout.py)
+    rollout_chunks: int = 4  # rollout: generator calls per training sequence (25 + 4 x 25 = 125 frames)
+    replay: float = 0.5  # rollout: share of generator seeds taken from the generator's own earlier rollouts
+    mirror: float = 0.5  # rollout: share of real training sequences mirrored left/right
 
     def __post_init__(self) -> None:
         for name in (
@@ -80,6 +88,13 @@ class TrainConfig:
             raise ConfigError(f"train.lr must be positive, got {self.lr}")
         if not 0.0 <= self.ema < 1.0:
             raise ConfigError(f"train.ema must be in [0, 1), got {self.ema}")
+        if self.algorithm not in ("paper", "rollout"):
+            raise ConfigError(f"train.algorithm must be 'paper' or 'rollout', got {self.algorithm!r}")
+        if self.max_seconds < 0 or self.rollout_chunks < 1:
+            raise ConfigError("train.max_seconds must not be negative and train.rollout_chunks must be at least 1")
+        for name in ("replay", "mirror"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ConfigError(f"train.{name} must be in [0, 1], got {getattr(self, name)}")
 
 
 @dataclass(frozen=True)
@@ -125,11 +140,11 @@ class Config:
         return replace(self, model=replace(self.model, channels=channels, control=control))
 
 
-PRESETS = ("paper", "quickstart", "lstm", "smoke")
+PRESETS = ("paper", "improved", "quickstart", "lstm", "smoke")
 
 
 def _read_toml(path: str | Path) -> dict:
-    """A TOML file, or a preset shipped with the package (paper, quickstart, lstm, smoke)."""
+    """A TOML file, or a preset shipped with the package (paper, improved, quickstart, lstm, smoke)."""
     path = Path(path)
     if path.is_file():
         text = path.read_text()

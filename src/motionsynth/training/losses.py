@@ -81,9 +81,17 @@ def skeleton_loss(
     return difference.sum(dim=-1).mean()
 
 
-def blend_loss(prior: torch.Tensor, future: torch.Tensor) -> torch.Tensor:
-    """Eq. 10: E[||x_T - z_0||^2], the last prior frame against the first generated frame."""
-    return (prior[:, -1] - future[:, 0]).pow(2).sum(dim=-1).mean()
+def blend_loss(prior: torch.Tensor, future: torch.Tensor, form: str = "position") -> torch.Tensor:
+    """Eq. 10: E[||x_T - z_0||^2], the last prior frame against the first generated frame.
+
+    ``form="velocity"`` compares z_0 with the seed's constant-velocity step x_T + (x_T - x_{T-1})
+    instead, so a moving body is not asked to stop for a frame at every seam."""
+    target = prior[:, -1]
+    if form == "velocity":
+        target = 2 * prior[:, -1] - prior[:, -2]
+    elif form != "position":
+        raise ValueError(f"unknown blend loss form {form!r}; valid: position, velocity")
+    return (target - future[:, 0]).pow(2).sum(dim=-1).mean()
 
 
 def classification_loss(logits: torch.Tensor, control: torch.Tensor, fields: Mapping[str, slice]) -> torch.Tensor:

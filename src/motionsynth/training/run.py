@@ -27,7 +27,7 @@ import torch.distributed as dist
 from tqdm import tqdm
 
 from motionsynth.core.atomic import write_bytes_atomic
-from motionsynth.core.errors import MotionsynthError
+from motionsynth.core.errors import ConfigError, MotionsynthError
 from motionsynth.core.skeleton import Skeleton
 from motionsynth.data.dataset import ControlSpec, pose_sequences_to_motions
 from motionsynth.data.normalise import Normaliser
@@ -37,6 +37,7 @@ from motionsynth.models import rollout
 from motionsynth.training.checkpoint import checkpoints, latest_checkpoint, load_checkpoint, save_checkpoint
 from motionsynth.training.config import Config
 from motionsynth.training.distributed import Context, local_rank, select_device, setup
+from motionsynth.training.rollout import RolloutTrainer
 from motionsynth.training.source import PairSource
 from motionsynth.training.trainers import AdversarialTrainer, SupervisedTrainer, Trainer
 
@@ -66,22 +67,27 @@ def _session(config: Config, data_path: Path, context: Context) -> Session:
     data = load_prepared(data_path)
     spec = data.control_spec(config.data.control)
     config = config.with_data_shape(channels=data.windows.shape[2] * 3, control=spec.size)
+    rollout_training = config.model.kind != "lstm" and config.train.algorithm == "rollout"
+    future = config.model.future * (config.train.rollout_chunks if rollout_training else 1)
+    if config.model.prior + future > data.windows.shape[1]:
+        raise ConfigError(
+            f"model.prior + future frames ({config.model.prior} + {future}) exceed the prepared windows' "
+            f"{data.windows.shape[1]} frames; prepare longer windows or lower train.rollout_chunks"
+        )
     source = PairSource(
-        data,
-        spec,
-        split="train",
-        prior=config.model.prior,
-        future=config.model.future,
-        pair_stride=config.data.pair_stride,
-        device=context.device,
-    )
+        data, spec, split="train", prior=config.model.prior, future=future,
+        pair_stride=config.data.pair_stride, device=context.device,
+    )  # fmt: skip
+    networks = dict(
+        bones=data.skeleton.bones, mean=torch.from_numpy(data.normaliser.mean),
+        std=torch.from_numpy(data.normaliser.std), fields=spec.slices(),
+    )  # fmt: skip
     if config.model.kind == "lstm":
         trainer: Trainer = SupervisedTrainer(config, source, context)
+    elif rollout_training:
+        trainer = RolloutTrainer(config, source, context, mirror=data.skeleton.mirror, **networks)
     else:
-        trainer = AdversarialTrainer(
-            config, source, context, bones=data.skeleton.bones,
-            mean=torch.from_numpy(data.normaliser.mean), std=torch.from_numpy(data.normaliser.std), fields=spec.slices(),
-        )  # fmt: skip
+        trainer = AdversarialTrainer(config, source, context, **networks)
     return Session(config, data, spec, source, trainer, context)
 
 
@@ -219,9 +225,12 @@ def _loop(session: Session, run: Path, start: int, progress: bool) -> None:
     window: dict[str, list[float]] = defaultdict(list)
     clock, since = time.perf_counter(), start
     try:
+        began = time.perf_counter() - trainer.elapsed
         for iteration in range(start, t.iterations):
             step = iteration + 1
             stats = trainer.iteration(iteration, norms=step % t.log_every == 0)
+            trainer.elapsed = time.perf_counter() - began
+            last = step == t.iterations or bool(t.max_seconds and trainer.elapsed >= t.max_seconds)
             for k, v in stats.items():
                 window[k].append(v)
             bar.update()
@@ -244,12 +253,16 @@ def _loop(session: Session, run: Path, start: int, progress: bool) -> None:
                 bar.set_postfix(_postfix(line))
                 window.clear()
                 clock, since = now, step
-            if context.main and (step % t.checkpoint_every == 0 or step == t.iterations):
+            if context.distributed and t.max_seconds:  # every rank stops at the same step: rank 0's clock decides
+                last = bool(_broadcast(last, context))
+            if context.main and (step % t.checkpoint_every == 0 or last):
                 save_checkpoint(_payload(session, step), run / "checkpoints" / f"checkpoint-{step}.pt")
                 for old in checkpoints(run)[: -t.keep_checkpoints]:
                     old.unlink()
-            if context.main and (step % t.sample_every == 0 or step == t.iterations):
+            if context.main and (step % t.sample_every == 0 or last):
                 write_samples(session, run / "samples" / f"samples-{step}.npz", step)
+            if last:
+                break
         if context.distributed:
             _record_replicas(session, run)
     finally:

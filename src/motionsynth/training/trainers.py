@@ -38,6 +38,12 @@ def _finite(value: torch.Tensor, term: str, iteration: int) -> torch.Tensor:
     return value
 
 
+def average_updates(iteration: int, n_generator: int, g: int) -> int:
+    """Generator updates so far, this one included: 1, 2, 3, ... for the 0-based ``iteration``
+    and its ``g``-th of ``n_generator`` generator steps (the weight average's warm-up count)."""
+    return iteration * n_generator + g + 1
+
+
 def _frozen(module: nn.Module, frozen: bool) -> None:
     for parameter in module.parameters():
         parameter.requires_grad_(not frozen)
@@ -58,6 +64,7 @@ class Trainer:
         self.optimisers: dict[str, torch.optim.Optimizer] = {}
         self.wrapped: dict[str, nn.Module] = {}
         self.phase_seconds: dict[str, float] = defaultdict(float)
+        self.elapsed = 0.0  # seconds of training so far, over resumes (train.max_seconds)
 
     def _add(self, name: str, network: nn.Module, lr: float, betas: tuple[float, float]) -> None:
         network.to(self.context.device)
@@ -85,6 +92,7 @@ class Trainer:
             "sampler": self.sampler.state_dict(),
             "random": self.random.get_state(),
             "torch_random": torch.get_rng_state(),
+            "elapsed": self.elapsed,
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -95,6 +103,7 @@ class Trainer:
         self.sampler.load_state_dict(state["sampler"])
         self.random.set_state(state["random"])
         torch.set_rng_state(state["torch_random"])
+        self.elapsed = float(state.get("elapsed", 0.0))
 
     def sampling_generator(self) -> nn.Module:
         """The generator to sample from: the weight average when there is one."""
@@ -147,6 +156,9 @@ class AdversarialTrainer(Trainer):
         self.bones = list(bones)
         self.mean, self.std = mean.to(context.device), std.to(context.device)
         self.fields = fields
+        for name in ("generator", "generator_ema"):  # the kinematic generator works in metres inside
+            if hasattr(self.networks.get(name), "set_normaliser"):
+                self.networks[name].set_normaliser(self.mean, self.std)
 
     def _metres(self, normalised: torch.Tensor) -> torch.Tensor:
         """(B, T, C) normalised -> (B, T, J, 3) metres, differentiably."""
@@ -214,7 +226,7 @@ class AdversarialTrainer(Trainer):
                 terms = {
                     "adversarial": losses.generator_adversarial_loss(critic(torch.cat([seed, future], 1))),
                     "skeleton": losses.skeleton_loss(reference, self._metres(future), self.bones, w.skeleton_form),
-                    "blend": losses.blend_loss(seed, future),
+                    "blend": losses.blend_loss(seed, future, w.blend_form),
                     "classification": losses.classification_loss(classifier(future), control, self.fields),
                 }
                 weights = {
@@ -231,7 +243,7 @@ class AdversarialTrainer(Trainer):
                         _gradient_norm(self.networks["generator"]) / self.config.train.n_generator
                     )
                 self.optimisers["generator"].step()
-                self._update_average((iteration - 1) * self.config.train.n_generator + g + 1)
+                self._update_average(average_updates(iteration, self.config.train.n_generator, g))
                 for k, v in terms.items():
                     totals[f"generator/{k}"] += float(v.detach()) / self.config.train.n_generator
                 totals["generator/loss"] += float(loss.detach()) / self.config.train.n_generator

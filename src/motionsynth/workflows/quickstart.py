@@ -1,9 +1,10 @@
 """``motionsynth quickstart``: the whole pipeline on the built-in synthetic library, on a CPU.
 
-Build the synthetic library, prepare it (6 of 30 subjects held out), train the Attention
-WGAN-GP with the CPU-sized ``quickstart`` preset, generate samples of every action from seeds
-of the held-out subjects, and check them (bone lengths, continuity at the seam, motion that
-does not freeze, the run's own control classifier).
+Build the synthetic library, prepare it (6 of 30 subjects held out), train the improved
+model (docs/improved-model.md) with its CPU-sized preset, generate samples of every action from
+seeds of the held-out subjects, and check them against the held-out real data: bone lengths,
+continuity at the seam, motion that does not freeze, the action as recognised by a network
+trained on real data only, and 30 s rollouts (bones, acceleration, energy, alive).
 """
 
 from __future__ import annotations
@@ -12,21 +13,23 @@ import json
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from motionsynth.core.atomic import write_bytes_atomic
 from motionsynth.core.errors import MotionsynthError
 from motionsynth.data.prepare import PrepareOptions, load_prepared, prepare, save_prepared
 from motionsynth.data.synthetic import SyntheticSpec, load_synthetic
 from motionsynth.evaluation import metrics
+from motionsynth.evaluation.classify import ClassifierConfig
+from motionsynth.evaluation.recogniser import evaluator_for, flat
 from motionsynth.formats.npz import write_npz
 from motionsynth.generation import Synthesizer
-from motionsynth.models import ControlClassifier
 from motionsynth.training.config import Config
 from motionsynth.training.run import train
 
 SAMPLES_PER_ACTION = 16
 STEPS = 4  # 25 seed frames + 4 x 25 generated = 125, as the paper
+ROLLOUT_SECONDS = 30.0
+EVALUATOR = ClassifierConfig(steps=300, batch_size=32, hidden=32, features=32)  # as compare --preset quick
 
 
 def prepared_data(folder: Path, spec: SyntheticSpec, progress: bool) -> Path:
@@ -48,7 +51,7 @@ def quickstart(
     out: str | Path,
     *,
     iterations: int | None = None,
-    config: str = "quickstart",
+    config: str = "improved",
     progress: bool = True,
     pictures: bool = True,
 ) -> dict:
@@ -62,19 +65,21 @@ def quickstart(
     report = check_samples(run, data_path, out / "samples.npz")
     report["data"] = "SYNTHETIC (motionsynth's built-in library; not motion capture)"
     report["run"] = str(run)
-    report["pictures"] = draw_pictures(out / "samples.npz", out, progress) if pictures else {}
+    report["pictures"] = draw_pictures(run, data_path, out, progress) if pictures else {}
     write_bytes_atomic(out / "quickstart.json", json.dumps(report, indent=2).encode())
     return report
 
 
-def draw_pictures(samples: Path, out: Path, progress: bool) -> dict:
-    """A GIF and a pose strip of one sample per action (needs the viz extra), and the viewer page."""
+def draw_pictures(run: Path, data_path: Path, out: Path, progress: bool) -> dict:
+    """Real and generated side by side (needs the viz extra): a GIF of one held-out real window
+    per action above the continuation of its seed, the same as a pose strip, a pose strip of
+    30 s rollouts with the real window on top, and the viewer page of every sample."""
+    from motionsynth.core.motion import Motion
     from motionsynth.formats.npz import read_npz
     from motionsynth.viz.viewer import write_viewer
+    from motionsynth.workflows.compare import rollout_positions
 
-    motions = read_npz(samples)
-    first = list({m.labels["action"]: m for m in reversed(motions)}.values())[::-1]
-    written = {"viewer": str(write_viewer(motions, out / "samples.html"))}
+    written = {"viewer": str(write_viewer(read_npz(out / "samples.npz"), out / "samples.html"))}
     try:
         import matplotlib  # noqa: F401
     except ImportError:
@@ -82,8 +87,26 @@ def draw_pictures(samples: Path, out: Path, progress: bool) -> dict:
         return written
     from motionsynth.viz.render import pose_strip, render_animation
 
-    written["gif"] = str(render_animation(first, out / "samples.gif", fps=10, progress=progress))
-    written["pose_strip"] = str(pose_strip(first, out / "samples-strip.png"))
+    data = load_prepared(data_path)
+    synthesizer = Synthesizer.from_run(run)
+    real, generated, long, titles, long_titles = [], [], [], [], []
+    for action in synthesizer.spec.vocab["action"]:
+        seed = _test_seeds(data, action, SAMPLES_PER_ACTION)[:1]
+        fps = float(data.fps[seed[0]])
+        real.append(Motion(data.windows[seed[0]], fps, data.skeleton, labels={"action": action}, source="real"))
+        short, _ = rollout_positions(synthesizer, data, seed, data.windows.shape[1] / fps)
+        generated.append(Motion(short[0], fps, data.skeleton, labels={"action": action}, source="generated"))
+        positions, rate = rollout_positions(synthesizer, data, seed, ROLLOUT_SECONDS)
+        long += [real[-1], Motion(positions[0], rate, data.skeleton, labels={"action": action}, source="generated")]
+        long_titles += [f"real {action} (held-out subject)", f"generated {action}: {ROLLOUT_SECONDS:g} s from its seed"]
+    titles = [f"real {m.labels['action']}" for m in real] + [f"generated {m.labels['action']}" for m in generated]
+    written["gif"] = str(
+        render_animation(real + generated, out / "samples.gif", fps=10, titles=titles, progress=progress)
+    )
+    pairs = [m for pair in zip(real, generated, strict=True) for m in pair]
+    pair_titles = [t for a in range(len(real)) for t in (titles[a], titles[len(real) + a])]
+    written["pose_strip"] = str(pose_strip(pairs, out / "samples-strip.png", titles=pair_titles))
+    written["rollout_strip"] = str(pose_strip(long, out / "rollouts-strip.png", poses=12, titles=long_titles))
     return written
 
 
@@ -95,39 +118,40 @@ def _test_seeds(data, action: str, count: int) -> np.ndarray:
 
 
 def check_samples(run: Path, data_path: Path, samples_path: Path, step: int | None = None) -> dict:
-    """Generate from held-out subjects' seeds for every action and measure the results."""
+    """Generate from held-out subjects' seeds for every action and measure the results against
+    the held-out real windows; the recogniser is trained on the real training split only."""
+    from motionsynth.data.synthetic.library import cache_dir
+    from motionsynth.workflows.compare import real_reference, rollout_measures
+
     data = load_prepared(data_path)
     synthesizer = Synthesizer.from_run(run, step=step)
-    config, normaliser, spec, skeleton, payload = (
-        synthesizer.config,
-        synthesizer.normaliser,
-        synthesizer.spec,
-        synthesizer.skeleton,
-        synthesizer.payload,
-    )
-    classifier = ControlClassifier(config.model)
-    classifier.load_state_dict(payload["trainer"]["networks"]["classifier"])
-    classifier.eval()
-    prior_frames = config.model.prior
-    motions, per_action = [], {}
+    normaliser, spec, skeleton = synthesizer.normaliser, synthesizer.spec, synthesizer.skeleton
+    prior_frames = synthesizer.config.model.prior
+    test, train_index = data.select("test"), data.select("train")
+    labels = data.labels["action"]
+    evaluator = evaluator_for(
+        flat(data.windows[train_index, prior_frames:]), labels[train_index],
+        flat(data.windows[test, prior_frames:]), labels[test], EVALUATOR, cache_dir(),
+    )  # fmt: skip
+    real = real_reference(data, test, prior_frames)
+    motions, per_action, rollouts = [], {}, {}
     for action in spec.vocab["action"]:
         index = _test_seeds(data, action, SAMPLES_PER_ACTION)
         windows = normaliser.transform(data.windows[index]).reshape(len(index), data.windows.shape[1], -1)
-        labels = [
+        seed_labels = [
             {"action": action, **{f: str(data.labels[f][i]) for f in spec.fields if f != "action"}} for i in index
         ]
-        control = np.stack([spec.encode(label) for label in labels])
+        control = np.stack([spec.encode(label) for label in seed_labels])
         generated = synthesizer.continue_normalised(windows[:, :prior_frames], control, STEPS, seed=0)
         sequences = np.concatenate([windows[:, :prior_frames], generated], axis=1)
         motions += synthesizer.to_motions(
-            sequences,
-            labels,
-            [float(data.fps[i]) for i in index],
-            seed_frames=prior_frames,
+            sequences, seed_labels, [float(data.fps[i]) for i in index], seed_frames=prior_frames,
             seed_subjects=[str(data.subjects[i]) for i in index],
-        )
-        per_action[action] = _measure(
-            data, index, sequences, normaliser, skeleton, classifier, spec, action, prior_frames
+        )  # fmt: skip
+        per_action[action] = _measure(data, index, sequences, normaliser, skeleton, evaluator, action, prior_frames)
+        all_test = test[labels[test] == action]
+        rollouts[action] = rollout_measures(
+            synthesizer, data, all_test, ROLLOUT_SECONDS, SAMPLES_PER_ACTION, real[action]
         )
     write_npz(motions, samples_path)
     summary = {k: float(np.mean([v[k] for v in per_action.values()])) for k in next(iter(per_action.values()))}
@@ -135,33 +159,39 @@ def check_samples(run: Path, data_path: Path, samples_path: Path, step: int | No
         "bone_length_error_below_5_percent": summary["bone_length_error"] < 0.05,
         "seam_jump_at_most_twice_real_step": summary["seam_jump_ratio"] <= 2.0,
         "temporal_spread_at_least_half_real": summary["temporal_spread_ratio"] >= 0.5,
-        "classifier_agrees_80_percent": summary["classifier_agreement"] >= 0.8,
+        "real_data_recogniser_agrees_80_percent": summary["recogniser_agreement"] >= 0.8,
+        "rollout_30s_bones_within_half_percent": all(r["bone_error_max_per_second"] < 0.005 for r in rollouts.values()),
+        "rollout_30s_acceleration_within_0.67_1.5x_real": all(
+            0.67 <= r["acceleration_25_30s_over_real"] <= 1.5 for r in rollouts.values()
+        ),
+        "rollout_30s_energy_within_0.67_1.5x_real": all(
+            0.67 <= r["energy_25_30s_over_real"] <= 1.5 for r in rollouts.values()
+        ),
+        "rollout_30s_alive": not any(r["frozen"] or r["exploding"] for r in rollouts.values()),
     }
     return {
         "summary": summary,
         "per_action": per_action,
+        "rollouts_30s": rollouts,
+        "recogniser": {"accuracy_on_held_out_real": evaluator.accuracy, "trained_on": "real training split only"},
         "checks": checks,
         "all_checks_pass": all(checks.values()),
         "samples": str(samples_path),
     }
 
 
-def _measure(data, index, sequences, normaliser, skeleton, classifier, spec, action, prior_frames) -> dict:
+def _measure(data, index, sequences, normaliser, skeleton, evaluator, action, prior_frames) -> dict:
     real = data.windows[index].astype(np.float64)  # (N, 125, J, 3) metres
     generated = normaliser.inverse(sequences).reshape(real.shape).astype(np.float64)
     future = generated[:, prior_frames:]
     real_step = float(np.median(metrics.frame_steps(real)))
-    chunks = torch.from_numpy(
-        sequences[:, prior_frames:].reshape(-1, classifier.config.future, sequences.shape[-1]).astype(np.float32)
-    )
-    with torch.no_grad():
-        predicted = classifier(chunks)[:, spec.slices()["action"]].argmax(-1).numpy()
+    _, predicted = evaluator.features(flat(future))
     return {
         "bone_length_error": metrics.bone_length_error(
             future, metrics.bone_lengths(real, skeleton.bones).mean(axis=1), skeleton.bones
         ),
         "seam_jump_ratio": float(np.mean(metrics.seam_jump(generated[:, :prior_frames], future)) / real_step),
         "temporal_spread_ratio": metrics.temporal_spread(future) / metrics.temporal_spread(real[:, prior_frames:]),
-        "classifier_agreement": float(np.mean(predicted == spec.index("action", action))),
+        "recogniser_agreement": float(np.mean(predicted == evaluator.classes.index(action))),
         "real_median_frame_step_m": real_step,
     }

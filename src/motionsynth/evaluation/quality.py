@@ -1,0 +1,135 @@
+"""The scoreboard's measures (docs/evaluation.md, "Scoreboard"): statistics without the
+small-sample biases of the first evaluation, and the long-horizon measures of 30 s rollouts.
+
+Positions are (N, T, J, 3) metres, Z up, in the canonical body frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from motionsynth.core.skeleton import bone_lengths
+from motionsynth.evaluation.standard import fid
+
+
+def pairs_without_replacement(count: int, pairs: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """``pairs`` pairs of distinct items, no item used twice (fewer pairs if too few items)."""
+    pairs = min(pairs, count // 2)
+    chosen = rng.choice(count, size=2 * pairs, replace=False)
+    return chosen[:pairs], chosen[pairs:]
+
+
+def diversity(features: np.ndarray, pairs: int, rng: np.random.Generator) -> float:
+    """Mean distance of random pairs of distinct feature vectors (no self-pairs)."""
+    a, b = pairs_without_replacement(len(features), pairs, rng)
+    return float(np.linalg.norm(features[a] - features[b], axis=-1).mean()) if len(a) else float("nan")
+
+
+def multimodality(features: np.ndarray, labels: np.ndarray, pairs: int, rng: np.random.Generator) -> float:
+    """Mean over classes of the mean distance of same-class pairs of distinct vectors."""
+    values = []
+    for c in np.unique(labels):
+        members = np.flatnonzero(labels == c)
+        a, b = pairs_without_replacement(len(members), pairs, rng)
+        if len(a):
+            values.append(np.linalg.norm(features[members[a]] - features[members[b]], axis=-1).mean())
+    return float(np.mean(values)) if values else float("nan")
+
+
+def split_fid(generated: np.ndarray, real: np.ndarray, rng: np.random.Generator) -> tuple[float, float, int]:
+    """FID of generated vs real and its real-vs-real floor on sets of the same size.
+
+    ``generated[i]`` continues the seed of ``real[i]``. The real clips are split at random into
+    halves A and B; the floor is FID(A, B), the model's FID is FID(generated from A's seeds, B):
+    both compare N/2 with N/2 disjoint clips, so the small-sample bias is the same in both.
+    Returns (model FID, floor, clips per set)."""
+    order = rng.permutation(len(real))
+    half = len(order) // 2
+    a, b = order[:half], order[half : 2 * half]
+    return fid(generated[a], real[b]), fid(real[a], real[b]), half
+
+
+def per_clip(function, clips: np.ndarray, fps: np.ndarray) -> float:
+    """Mean of ``function(clip (1, T, J, 3), fps)`` over clips that may differ in frame rate."""
+    return float(np.mean([function(clip[None], float(rate)) for clip, rate in zip(clips, fps, strict=True)]))
+
+
+def acceleration(positions: np.ndarray, fps: float) -> float:
+    """Mean joint acceleration magnitude (m/s^2), as human_dynamics' ``compute_accel`` in SI units."""
+    a = np.diff(np.asarray(positions, np.float64), n=2, axis=1) * fps**2
+    return float(np.linalg.norm(a, axis=-1).mean())
+
+
+def energy(positions: np.ndarray, fps: float) -> float:
+    """Mean joint speed (m/s)."""
+    v = np.diff(np.asarray(positions, np.float64), axis=1) * fps
+    return float(np.linalg.norm(v, axis=-1).mean())
+
+
+def skating_ratio(
+    positions: np.ndarray,
+    fps: float,
+    skeleton,
+    ground: np.ndarray | None = None,
+    height: float = 0.05,
+    speed: float = 0.5,
+) -> float:
+    """GMD's foot-skating ratio adapted to our data: the share of frame pairs in which an ankle
+    is within ``height`` of the ground in both frames and moves horizontally faster than
+    ``speed`` m/s. GMD reads the foot height directly (Y up, 20 fps); our joints are ankles,
+    not soles, so 'ground' is each motion's lowest ankle height (or ``ground`` (N,), e.g. of
+    the real seed, so a sinking figure cannot define its own floor), Z is up, and speeds use
+    the motion's frame rate."""
+    p = np.asarray(positions, np.float64)
+    ankles = [skeleton.index(n) for n in ("left_ankle", "right_ankle") if n in skeleton.joint_names]
+    feet = p[:, :, ankles]  # (N, T, 2, 3)
+    floor = feet[..., 2].min(axis=(1, 2)) if ground is None else np.asarray(ground, np.float64)
+    low = feet[..., 2] - floor[:, None, None] < height  # (N, T, 2)
+    contact = low[:, 1:] & low[:, :-1]
+    moving = np.linalg.norm(np.diff(feet[..., :2], axis=1), axis=-1) * fps > speed
+    return float(np.mean(contact & moving))
+
+
+def power_spectrum(clips: np.ndarray) -> np.ndarray:
+    """(N, T, D) -> (F, D) mean power over clips of each dimension (DC removed)."""
+    x = np.asarray(clips, np.float64)
+    x = x - x.mean(axis=1, keepdims=True)
+    return (np.abs(np.fft.rfft(x, axis=1)) ** 2).mean(axis=0)
+
+
+def npss(generated: np.ndarray, real: np.ndarray) -> float:
+    """Normalised power-spectrum similarity (LaFAN1's ``fast_npss``) between two sets of clips
+    (N, T, D) of the same length: per dimension the earth mover's distance between the
+    normalised cumulative power spectra, averaged with weights of the real power. Set-level
+    mean spectra, so no frame alignment is needed. 0 = the same spectrum."""
+    g, r = power_spectrum(generated), power_spectrum(real)
+    g_norm = g / np.maximum(g.sum(axis=0, keepdims=True), 1e-12)
+    r_norm = r / np.maximum(r.sum(axis=0, keepdims=True), 1e-12)
+    emd = np.abs(np.cumsum(g_norm, axis=0) - np.cumsum(r_norm, axis=0)).sum(axis=0)  # (D,)
+    weights = r.sum(axis=0) / max(r.sum(), 1e-12)
+    return float((emd * weights).sum())
+
+
+def segments(positions: np.ndarray, start: int, stop: int, length: int) -> np.ndarray:
+    """Non-overlapping clips of ``length`` frames within frames [start, stop) of (N, T, ...)."""
+    starts = range(start, max(start, min(stop, positions.shape[1]) - length + 1), length)
+    pieces = [positions[:, s : s + length] for s in starts]
+    return np.concatenate(pieces) if pieces else positions[:, :0]
+
+
+def seam_ratio(positions: np.ndarray, prior: int, future: int, real_step: float) -> float:
+    """Mean joint displacement across every seam (seed -> first chunk, chunk -> chunk) over the
+    real median frame step: 1 is a seam like any real frame."""
+    p = np.asarray(positions, np.float64)
+    seams = np.arange(prior, p.shape[1], future)
+    jumps = np.linalg.norm(p[:, seams] - p[:, seams - 1], axis=-1).mean(axis=-1)
+    return float(jumps.mean() / real_step)
+
+
+def bone_error_by_second(positions: np.ndarray, reference: np.ndarray, bones, fps: float) -> np.ndarray:
+    """(seconds,) mean |length - reference| / reference over motions, bones and each second's
+    frames; ``reference`` (N, S) per motion (e.g. its seed's mean bone lengths)."""
+    step = max(1, int(round(fps)))
+    lengths = bone_lengths(np.asarray(positions, np.float64), bones)
+    error = np.abs(lengths - reference[:, None]) / reference[:, None]
+    return np.array([error[:, s : s + step].mean() for s in range(0, lengths.shape[1] - step + 1, step)])

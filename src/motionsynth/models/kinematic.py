@@ -1,0 +1,170 @@
+"""Skeleton-exact networks of the improved model: a generator that emits bone directions and a
+root offset, positions rebuilt along the kinematic tree with the seed's bone lengths (so no
+bone can stretch, however long the rollout), and a fully convolutional critic that scores a
+whole sequence of any length, with velocity and acceleration channels, at two time scales.
+
+Both keep the interface of the paper's networks: normalised positions (B, T, C) in and out.
+The generator holds the data's normaliser as buffers (saved in its state dict) to move
+between normalised and metric space.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from motionsynth.core.errors import check_shape
+from motionsynth.core.skeleton import get_skeleton
+from motionsynth.models.attention import SelfAttention1d
+from motionsynth.models.blocks import conv_block
+from motionsynth.models.config import ModelConfig
+from motionsynth.models.generator import AttentionGenerator
+
+
+def tree_order(parents: tuple[int, ...], root: int) -> list[tuple[int, int, int, float]]:
+    """Walk the skeleton's bones outward from ``root`` (any joint), treating them as undirected.
+
+    Returns (known joint, new joint, bone index, sign) in an order where each known joint is
+    placed before it is used: ``new = known + sign * length[bone] * direction[bone]``, with
+    directions pointing from a bone's parent to its child (sign -1 walks a bone upwards).
+    """
+    bones = [(p, j) for j, p in enumerate(parents) if p >= 0]
+    order, placed, frontier = [], {root}, [root]
+    while frontier:
+        joint = frontier.pop(0)
+        for index, (parent, child) in enumerate(bones):
+            if parent == joint and child not in placed:
+                order.append((joint, child, index, 1.0))
+                placed.add(child)
+                frontier.append(child)
+            elif child == joint and parent not in placed:
+                order.append((joint, parent, index, -1.0))
+                placed.add(parent)
+                frontier.append(parent)
+    return order
+
+
+class KinematicGenerator(AttentionGenerator):
+    """The paper's encoder / bottleneck / attention decoder with a kinematic output layer.
+
+    For each future frame the decoder emits, per bone, an offset added to that bone's unit
+    direction in the last seed frame (then renormalised), and an offset of the root joint
+    (the pelvis) in normalised units. With ``kinematic_output="velocity"`` the outputs are
+    instead changes to the seed's last frame-to-frame velocity, summed over the frames, so
+    motion continues smoothly through the seam; ``smoothing`` (frames) low-passes the outputs
+    with a fixed Gaussian. Positions follow by forward kinematics with each
+    sample's mean bone lengths over its seed, so every generated bone keeps its seed length
+    exactly. ``set_normaliser`` must be called before training (the trainer does it).
+    """
+
+    def __init__(self, config: ModelConfig) -> None:
+        super().__init__(config)
+        skeleton = get_skeleton(config.skeleton)
+        joints = skeleton.num_joints
+        if config.channels != 3 * joints:
+            raise ValueError(f"skeleton {skeleton.name} has {joints} joints, so channels must be {3 * joints}")
+        self.bones = skeleton.bones
+        root = skeleton.index("pelvis") if "pelvis" in skeleton.joint_names else skeleton.parents.index(-1)
+        self.root = root
+        self.order = tree_order(skeleton.parents, root)
+        h = config.hidden
+        self.decoder_out = nn.Sequential(conv_block(h, h), nn.Conv1d(h, 3 * len(self.bones) + 3, 3, padding=1))
+        with torch.no_grad():  # start close to holding the last seed pose
+            self.decoder_out[-1].weight.mul_(0.01)
+            self.decoder_out[-1].bias.zero_()
+        if config.smoothing > 0:  # a fixed Gaussian over time on the raw outputs (not learned)
+            half = int(3 * config.smoothing + 0.5)
+            t = torch.arange(-half, half + 1, dtype=torch.float32)
+            kernel = torch.exp(-0.5 * (t / config.smoothing) ** 2)
+            self.register_buffer("smoothing", (kernel / kernel.sum()).view(1, 1, -1))
+        else:
+            self.smoothing = None
+        self.register_buffer("mean", torch.zeros(config.channels))
+        self.register_buffer("std", torch.ones(config.channels))
+        self.register_buffer("parent_index", torch.tensor([p for p, _ in self.bones]))
+        self.register_buffer("child_index", torch.tensor([c for _, c in self.bones]))
+
+    def set_normaliser(self, mean: torch.Tensor, std: torch.Tensor) -> None:
+        self.mean.copy_(torch.as_tensor(mean, dtype=self.mean.dtype))
+        self.std.copy_(torch.as_tensor(std, dtype=self.std.dtype))
+
+    def metres(self, normalised: torch.Tensor) -> torch.Tensor:
+        """(B, T, C) normalised -> (B, T, J, 3) metres."""
+        return (normalised * self.std + self.mean).view(*normalised.shape[:2], -1, 3)
+
+    def bone_vectors(self, positions: torch.Tensor) -> torch.Tensor:
+        """(B, T, J, 3) -> (B, T, S, 3), child minus parent."""
+        return positions[..., self.child_index, :] - positions[..., self.parent_index, :]
+
+    def forward(self, prior: torch.Tensor, control: torch.Tensor, noise: torch.Tensor | None = None) -> torch.Tensor:
+        c = self.config
+        code = self.encode(prior, control)
+        if c.noise:
+            noise = torch.zeros(len(prior), c.noise, device=prior.device, dtype=prior.dtype) if noise is None else noise
+            check_shape("noise", noise, (prior.shape[0], c.noise))
+            code = torch.cat([code, noise], dim=-1)
+        features = self.attention(self.decoder_in(self.expand(code).view(-1, c.hidden, c.future)))
+        raw = self.decoder_out(features)  # (B, 3S + 3, F)
+        if self.smoothing is not None:
+            pad = self.smoothing.shape[-1] // 2
+            raw = nn.functional.conv1d(
+                nn.functional.pad(raw, (pad, pad), mode="replicate"), self.smoothing.expand(raw.shape[1], 1, -1),
+                groups=raw.shape[1],
+            )  # fmt: skip
+        raw = raw.transpose(1, 2)  # (B, F, 3S + 3)
+        bones = len(self.bones)
+        seed = self.metres(prior)  # (B, P, J, 3)
+        vectors = self.bone_vectors(seed)  # (B, P, S, 3)
+        lengths = vectors.norm(dim=-1).mean(dim=1)  # (B, S): the seed's mean bone lengths
+        units = vectors[:, -2:] / vectors[:, -2:].norm(dim=-1, keepdim=True).clamp_min(1e-6)  # (B, 2, S, 3)
+        last = units[:, -1]
+        steps = raw[..., : 3 * bones].reshape(*raw.shape[:2], bones, 3)
+        root_steps = raw[..., 3 * bones :] * self.std.view(-1, 3)[self.root]
+        if c.kinematic_output == "velocity":  # the outputs change the seed's last velocity, integrated
+            steps = torch.cumsum(steps + (units[:, -1] - units[:, -2])[:, None], dim=1)
+            root_velocity = seed[:, -1, self.root] - seed[:, -2, self.root]
+            root_steps = torch.cumsum(root_steps + root_velocity[:, None], dim=1)
+        directions = last[:, None] + steps
+        directions = directions / directions.norm(dim=-1, keepdim=True).clamp_min(1e-6)
+        root = seed[:, -1:, self.root] + root_steps  # (B, F, 3)
+        joints: dict[int, torch.Tensor] = {self.root: root}
+        for known, new, bone, sign in self.order:
+            joints[new] = joints[known] + sign * lengths[:, None, bone, None] * directions[:, :, bone]
+        positions = torch.stack([joints[j] for j in range(len(joints))], dim=2)  # (B, F, J, 3)
+        return ((positions.flatten(2) - self.mean) / self.std).to(prior.dtype)
+
+
+class SequenceCritic(nn.Module):
+    """(B, T, C) motion and (B, Y) control -> (B,) score, for any T of at least 8 frames.
+
+    Each frame's pose, its velocity and its acceleration (finite differences, the first frames
+    repeated) and the control vector are the input channels. Two strided convolutions reach a
+    half-rate and a quarter-rate scale; self-attention runs at the quarter rate; each scale has
+    its own 1x1 scoring layer, averaged over time, so every seam of a rollout is judged and the
+    score does not depend on the length. No batch statistics: the gradient penalty is per sample.
+    """
+
+    def __init__(self, config: ModelConfig) -> None:
+        super().__init__()
+        self.config = config
+        h = config.critic_hidden
+        self.inputs = 3 * config.channels + config.control
+        self.first = conv_block(self.inputs, h, kernel=5)
+        self.to_half = conv_block(h, 2 * h, kernel=4, stride=2)
+        self.to_quarter = conv_block(2 * h, 2 * h, kernel=4, stride=2)
+        self.attention = (
+            SelfAttention1d(2 * h, config.attention_reduction) if config.critic_attention else nn.Identity()
+        )
+        self.score_half = nn.Conv1d(2 * h, 1, 3, padding=1)
+        self.score_quarter = nn.Conv1d(2 * h, 1, 3, padding=1)
+
+    def forward(self, motion: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
+        check_shape("critic input", motion, (None, None, self.config.channels))
+        check_shape("critic control", control, (motion.shape[0], self.config.control))
+        velocity = torch.diff(motion, dim=1, prepend=motion[:, :1])
+        acceleration = torch.diff(velocity, dim=1, prepend=velocity[:, :1])
+        frames = torch.cat([motion, 4.0 * velocity, 8.0 * acceleration], dim=-1).transpose(1, 2)
+        frames = torch.cat([frames, control[:, :, None].expand(-1, -1, motion.shape[1])], dim=1)
+        half = self.to_half(self.first(frames))
+        quarter = self.attention(self.to_quarter(half))
+        return self.score_half(half).mean(dim=(1, 2)) + self.score_quarter(quarter).mean(dim=(1, 2))

@@ -1,0 +1,207 @@
+"""The improved trainer: the generator learns on its own multi-chunk rollouts.
+
+Differences from Algorithm 1 (training/trainers.py, kept as the paper's):
+- each training sequence is a real seed (P frames) and ``train.rollout_chunks`` generator
+  calls (4 x 25 frames: the paper's whole 125-frame window), rolled out with gradients
+  through every chunk, the first one after the real seed included;
+- the critic (models/kinematic.py ``SequenceCritic``) scores the whole sequence, conditioned
+  on the control vector, with velocity and acceleration channels, so seams and jitter are
+  judged;
+- a share ``train.replay`` of each batch's seeds are the last frames of the generator's own
+  earlier rollouts: the critic then judges motion that has already run for several chunks,
+  which is where long rollouts drift (exposure bias; acLSTM and MotionVAE train on their
+  own outputs for the same reason);
+- real sequences are mirrored left/right with probability ``train.mirror``;
+- the classifier (Eq. 11) is applied to every 25-frame chunk.
+Bone lengths need no loss: the kinematic generator cannot change them.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Sequence
+
+import torch
+
+from motionsynth.core.errors import TrainingError
+from motionsynth.models import SequenceCritic, rollout
+from motionsynth.training import losses
+from motionsynth.training.config import Config
+from motionsynth.training.distributed import Context
+from motionsynth.training.source import PairSource
+from motionsynth.training.trainers import AdversarialTrainer, _finite, _frozen, _gradient_norm, average_updates
+
+
+class RolloutTrainer(AdversarialTrainer):
+    kind = "rollout"
+
+    def __init__(
+        self,
+        config: Config,
+        source: PairSource,
+        context: Context,
+        *,
+        bones: Sequence[tuple[int, int]],
+        mean: torch.Tensor,
+        std: torch.Tensor,
+        fields: dict[str, slice],
+        mirror: Sequence[int],
+    ) -> None:
+        super().__init__(config, source, context, bones=bones, mean=mean, std=std, fields=fields)
+        t = config.train
+        expected = config.model.prior + t.rollout_chunks * config.model.future
+        if source.prior + source.future != expected:
+            raise TrainingError(
+                f"the rollout trainer needs sequences of {expected} frames, got {source.prior + source.future}"
+            )
+        self._add("critic", SequenceCritic(config.model), t.lr, (t.beta1, t.beta2))
+        self.mirror_order = torch.as_tensor(list(mirror), device=context.device)
+        self.replay_seeds: torch.Tensor | None = None  # (R, P, C) the ends of earlier rollouts
+        self.replay_controls: torch.Tensor | None = None
+
+    # --- data ---------------------------------------------------------------------------
+
+    def _mirrored(self, frames: torch.Tensor) -> torch.Tensor:
+        """Left/right mirror of normalised (B, T, C) canonical motion: y -> -y, joints swapped."""
+        metres = self._metres(frames)
+        metres = metres[:, :, self.mirror_order] * torch.tensor([1.0, -1.0, 1.0], device=frames.device)
+        return (metres.flatten(2) - self.mean) / self.std
+
+    def _real(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        prior, future, control = self._batch()
+        if self.config.train.mirror:
+            flip = torch.rand(len(prior), generator=self.random).to(prior.device) < self.config.train.mirror
+            if flip.any():
+                both = torch.cat([prior, future], 1)
+                both = torch.where(flip[:, None, None], self._mirrored(both), both)
+                prior, future = both[:, : prior.shape[1]], both[:, prior.shape[1] :]
+        return prior, future, control
+
+    def _seeds(self, prior: torch.Tensor, control: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Real seeds with a share replaced by ends of earlier rollouts (and their controls)."""
+        share = self.config.train.replay
+        if not share or self.replay_seeds is None:
+            return prior, control
+        take = torch.rand(len(prior), generator=self.random).to(prior.device) < share
+        pick = torch.randint(0, len(self.replay_seeds), (len(prior),), generator=self.random).to(prior.device)
+        seeds = torch.where(take[:, None, None], self.replay_seeds[pick], prior)
+        controls = torch.where(take[:, None], self.replay_controls[pick], control)
+        return seeds, controls
+
+    def _remember(self, fake: torch.Tensor, control: torch.Tensor) -> None:
+        ends, controls = fake[:, -self.config.model.prior :].detach(), control.detach()
+        if self.replay_seeds is None:
+            self.replay_seeds, self.replay_controls = ends, controls
+        else:
+            keep = 4 * self.config.train.batch_size
+            self.replay_seeds = torch.cat([ends, self.replay_seeds])[:keep]
+            self.replay_controls = torch.cat([controls, self.replay_controls])[:keep]
+
+    def _rollout(self, generator, seeds: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
+        return rollout(generator, seeds, control, self.config.train.rollout_chunks, lambda _: self._noise(len(seeds)))
+
+    # --- steps --------------------------------------------------------------------------
+
+    def critic_step(self, iteration: int, norms: bool) -> dict:
+        prior, future, real_control = self._real()
+        seeds, control = self._seeds(prior, real_control)
+        with torch.no_grad():
+            fake = self._rollout(self.networks["generator"], seeds, control)
+        real, generated = torch.cat([prior, future], 1), torch.cat([seeds, fake], 1)
+        critic = self.wrapped["critic"]
+        real_scores = critic(real, real_control)
+        fake_scores = critic(generated, control)
+        # interpolate between pairs of the same label: a generated sequence and a real one of its control
+        epsilon = torch.rand(len(prior), generator=self.random).to(prior.device)
+        same = (control == real_control).all(dim=1)
+        mixed = losses.interpolate(real, generated, torch.where(same, epsilon, torch.zeros_like(epsilon)))
+        mixed_control = control
+        penalty = _finite(
+            losses.gradient_penalty(lambda m: self.networks["critic"](m, mixed_control), mixed),
+            "gradient penalty",
+            iteration,
+        )
+        loss = _finite(
+            losses.critic_loss(real_scores, fake_scores, penalty, self.config.loss.gradient_penalty),
+            "critic",
+            iteration,
+        )
+        self.optimisers["critic"].zero_grad(set_to_none=True)
+        loss.backward()
+        out = {
+            "critic/loss": float(loss.detach()),
+            "critic/gradient_penalty": float(penalty.detach()),
+            "critic/wasserstein": float((real_scores.mean() - fake_scores.mean()).detach()),
+        }
+        if norms:
+            out["grad_norm/critic"] = _gradient_norm(self.networks["critic"])
+        self.optimisers["critic"].step()
+        return out
+
+    def _chunks(self, frames: torch.Tensor, control: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        f = self.config.model.future
+        chunks = frames.reshape(-1, f, frames.shape[-1])
+        return chunks, control.repeat_interleave(frames.shape[1] // f, dim=0)
+
+    def classifier_step(self, iteration: int, norms: bool) -> dict:
+        _, future, control = self._real()
+        chunks, labels = self._chunks(future, control)
+        logits = self.wrapped["classifier"](chunks)
+        loss = _finite(losses.classification_loss(logits, labels, self.fields), "classifier", iteration)
+        self.optimisers["classifier"].zero_grad(set_to_none=True)
+        loss.backward()
+        out = {
+            "classifier/loss": float(loss.detach()),
+            "classifier/accuracy_real": losses.classification_accuracy(logits.detach(), labels, self.fields),
+        }
+        if norms:
+            out["grad_norm/classifier"] = _gradient_norm(self.networks["classifier"])
+        self.optimisers["classifier"].step()
+        return out
+
+    def generator_step(self, iteration: int, norms: bool) -> dict:
+        w, t = self.config.loss, self.config.train
+        critic, classifier = self.networks["critic"], self.networks["classifier"]
+        _frozen(critic, True)
+        _frozen(classifier, True)
+        totals: dict[str, float] = defaultdict(float)
+        try:
+            for g in range(t.n_generator):
+                prior, _, control = self._real()
+                seeds, control = self._seeds(prior, control)
+                fake = self._rollout(self.wrapped["generator"], seeds, control)
+                chunks, labels = self._chunks(fake, control)
+                terms = {
+                    "adversarial": losses.generator_adversarial_loss(critic(torch.cat([seeds, fake], 1), control)),
+                    "blend": losses.blend_loss(seeds, fake, w.blend_form),
+                    "classification": losses.classification_loss(classifier(chunks), labels, self.fields),
+                }
+                weights = {"adversarial": 1.0, "blend": w.blend, "classification": w.classification}
+                loss = sum(weights[k] * _finite(v, f"generator {k}", iteration) for k, v in terms.items())
+                self.optimisers["generator"].zero_grad(set_to_none=True)
+                loss.backward()
+                if norms:
+                    totals["grad_norm/generator"] += _gradient_norm(self.networks["generator"]) / t.n_generator
+                self.optimisers["generator"].step()
+                self._update_average(average_updates(iteration, t.n_generator, g))
+                self._remember(fake, control)
+                for k, v in terms.items():
+                    totals[f"generator/{k}"] += float(v.detach()) / t.n_generator
+                totals["generator/loss"] += float(loss.detach()) / t.n_generator
+        finally:
+            _frozen(critic, False)
+            _frozen(classifier, False)
+        return dict(totals)
+
+    def state_dict(self) -> dict:
+        state = super().state_dict()
+        state["replay"] = {"seeds": self.replay_seeds, "controls": self.replay_controls}
+        return state
+
+    def load_state_dict(self, state: dict) -> None:
+        super().load_state_dict(state)
+        replay = state.get("replay", {})
+        seeds, controls = replay.get("seeds"), replay.get("controls")
+        device = self.context.device
+        self.replay_seeds = None if seeds is None else seeds.to(device)
+        self.replay_controls = None if controls is None else controls.to(device)

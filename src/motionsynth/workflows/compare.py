@@ -1,0 +1,480 @@
+"""``motionsynth compare``: the scoreboard that decides every model change.
+
+Every model of a preset trains on the same prepared data with the same budget, then all are
+measured on the same held-out subjects with one recognition evaluator trained once on real
+data. Stages, each resumable (a finished stage is read back, not redone):
+
+1. data: the built-in synthetic library or ``--data``, prepared with whole subjects held out;
+2. models: one run per model under ``DIR/models/<name>/`` (``done.json`` when finished);
+3. evaluator: the recognition CNN (evaluation/recogniser.py), cached by data hash;
+4. scores: per model ``DIR/models/<name>/scores.json`` (short-horizon set statistics and 30 s
+   rollout measures, per action);
+5. ``DIR/scoreboard.json``, ``DIR/scoreboard.md`` and pose strips of 30 s rollouts, real on top.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from motionsynth.core.atomic import write_bytes_atomic
+from motionsynth.core.errors import ConfigError, DataError
+from motionsynth.data.prepare import PreparedData, PrepareOptions, load_prepared, prepare, save_prepared, subset
+from motionsynth.evaluation import quality
+from motionsynth.evaluation.classify import ClassifierConfig, Pool, Task, train_batched
+from motionsynth.evaluation.metrics import frame_steps
+from motionsynth.evaluation.recogniser import Evaluator, evaluator_for, flat, recall_per_class
+from motionsynth.generation import Synthesizer
+from motionsynth.training.checkpoint import checkpoints, load_checkpoint
+from motionsynth.training.config import Config
+from motionsynth.training.run import resume, train
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+SCHEMA = 1
+# Real arm actions hardly ever skate (ratio ~0), so the skating ratio is taken as
+# (generated + 0.01) / (real + 0.01): one skating frame pair in a hundred is the tolerance.
+SKATING_EPSILON = 0.01
+STATISTICS = (
+    "FID: random halves A/B of the held-out real clips; floor = FID(A, B), model = FID(clips generated from A's seeds, B), "
+    "both N/2 vs N/2; diversity and multimodality from pairs drawn without replacement; mean and 1.96 std / sqrt(n) over "
+    "the repetitions (new splits and pairs, one generated set); a recognition evaluator trained once on the real training "
+    "split (cached by data hash) for every model"
+)
+
+
+@dataclass(frozen=True)
+class ComparePreset:
+    name: str
+    subjects: int
+    test_fraction: float
+    budget_seconds: float
+    repetitions: int
+    rollout_seconds: float
+    rollout_samples: int
+    classifier: ClassifierConfig
+    models: dict[str, tuple[str, tuple[str, ...]]] = field(default_factory=dict)
+    windows_per_group: int = 0  # 0: every window
+
+
+def presets() -> dict[str, ComparePreset]:
+    """The presets of ``configs/compare.toml``."""
+    raw = tomllib.loads(resources.files("motionsynth.configs").joinpath("compare.toml").read_text())
+    out = {}
+    for name, table in raw.items():
+        table = dict(table)
+        models = {k: (v["config"], tuple(v.get("set", ()))) for k, v in table.pop("models").items()}
+        classifier = ClassifierConfig(**table.pop("classifier"))
+        out[name] = ComparePreset(name=name, classifier=classifier, models=models, **table)
+    return out
+
+
+class Stages:
+    """Where a comparison writes, and how it talks."""
+
+    def __init__(self, out: Path, preset: ComparePreset, progress: bool) -> None:
+        self.out, self.preset, self.progress = out, preset, progress
+        self.started = time.time()
+
+    def say(self, text: str) -> None:
+        if self.progress:
+            print(f"[{time.time() - self.started:6.0f} s] {text}", flush=True)
+
+
+def compare(
+    out: str | Path,
+    *,
+    preset: str = "quick",
+    data: str | Path | None = None,
+    models: list[str] | None = None,
+    overrides: list[str] = (),
+    progress: bool = True,
+) -> dict:
+    """Train, measure and rank the preset's models; returns scoreboard.json's content."""
+    table = presets()
+    if preset not in table:
+        raise ConfigError(f"unknown compare preset {preset!r}; valid: {', '.join(table)}")
+    p = table[preset]
+    chosen = list(p.models) if not models else models
+    unknown = [m for m in chosen if m not in p.models]
+    if unknown:
+        raise ConfigError(f"unknown model {unknown[0]!r} for preset {preset}; valid: {', '.join(p.models)}")
+    if data is not None and not Path(data).exists():
+        raise DataError(f"--data {data} does not exist (expected a prepared folder or a motion library folder)")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    stages = Stages(out, p, progress)
+    source = str(Path(data).resolve()) if data else f"synthetic:subjects={p.subjects},seed=0"
+    _check_settings(out, {"preset": preset, "source": source, "overrides": sorted(overrides)})
+    stages.say(f"[1/5] data ({source})")
+    prepared = _data(stages, data, source)
+    test, train_index = prepared.select("test"), prepared.select("train")
+    if test.size == 0 or train_index.size == 0:
+        raise DataError("compare needs held-out subjects and training subjects; the prepared data lack one of them")
+    extra = _model_overrides(overrides, p)
+    configs = {
+        m: Config.from_toml(p.models[m][0], list(p.models[m][1]) + _budget(p) + extra.get(m, [])) for m in chosen
+    }
+    runs = {}
+    for i, name in enumerate(chosen):
+        stages.say(f"[2/5] model {i + 1}/{len(chosen)}: {name} ({_budget_text(configs[name])})")
+        runs[name] = _train(stages, name, configs[name])
+    stages.say("[3/5] recognition evaluator (trained once on real data, cached)")
+    from motionsynth.data.synthetic.library import cache_dir
+
+    prior = configs[chosen[0]].model.prior
+    labels = prepared.labels["action"]
+    evaluator = evaluator_for(
+        flat(prepared.windows[train_index, prior:]), labels[train_index],
+        flat(prepared.windows[test, prior:]), labels[test], p.classifier, cache_dir(),
+    )  # fmt: skip
+    stages.say(f"      evaluator accuracy on held-out real clips: {evaluator.accuracy:.3f}")
+    real = real_reference(prepared, test, prior)
+    scores = {}
+    for i, name in enumerate(chosen):
+        stages.say(f"[4/5] measuring {i + 1}/{len(chosen)}: {name}")
+        scores[name] = _scores(stages, name, runs[name], prepared, evaluator, real)
+    stages.say("[5/5] scoreboard and pictures")
+    board = {
+        "schema": SCHEMA,
+        "preset": asdict(p),
+        "data": {"source": source, "synthetic": data is None, "windows": int(len(prepared.windows)),
+                 "train_windows": int(train_index.size), "test_windows": int(test.size),
+                 "test_subjects": sorted(set(prepared.subjects[test].tolist()))},
+        "statistics": STATISTICS,
+        "evaluator": {"accuracy_on_held_out_real": evaluator.accuracy, "recall": evaluator.recall,
+                      "classifier": asdict(p.classifier), "cache_key": evaluator.key},
+        "real": real,
+        "models": scores,
+        "runs": {name: str(Path(run).relative_to(out)) for name, run in runs.items()},
+    }  # fmt: skip
+    board["pictures"] = _pictures(stages, runs, prepared, test)
+    write_bytes_atomic(out / "scoreboard.json", json.dumps(board, indent=1).encode())
+    from motionsynth.workflows.scoreboard_report import write_markdown
+
+    write_markdown(out / "scoreboard.md", board)
+    stages.say(f"wrote {out / 'scoreboard.md'}, {out / 'scoreboard.json'}")
+    return board
+
+
+def _model_overrides(items, p: ComparePreset) -> dict[str, list[str]]:
+    """``MODEL:key=value`` items by model name (--set)."""
+    out: dict[str, list[str]] = {}
+    for item in items:
+        model, sep, setting = item.partition(":")
+        if not sep or model not in p.models or "=" not in setting:
+            raise ConfigError(f"--set expects MODEL:key=value with MODEL one of {', '.join(p.models)}, got {item!r}")
+        out.setdefault(model, []).append(setting)
+    return out
+
+
+def _budget(p: ComparePreset) -> list[str]:
+    return [f"train.max_seconds={p.budget_seconds}"] if p.budget_seconds else []
+
+
+def _budget_text(config: Config) -> str:
+    t = config.train
+    if t.max_seconds:
+        return f"{t.max_seconds:g} s of training, at most {t.iterations} iterations"
+    return f"{t.iterations} iterations"
+
+
+def _check_settings(out: Path, settings: dict) -> None:
+    path = out / "compare.json"
+    if path.is_file():
+        old = json.loads(path.read_text())
+        if old != settings:
+            raise ConfigError(f"{out} holds a comparison made with other settings ({old}); use another --out folder")
+    else:
+        write_bytes_atomic(path, json.dumps(settings).encode())
+
+
+def _data(stages: Stages, data, source: str) -> PreparedData:
+    path = stages.out / "prepared"
+    if (path / "manifest.json").is_file():
+        return load_prepared(path)
+    p = stages.preset
+    if data is not None and (Path(data) / "manifest.json").is_file():
+        return load_prepared(data)
+    if data is None:
+        from motionsynth.data.synthetic import SyntheticSpec, load_synthetic
+
+        motions = load_synthetic(SyntheticSpec(subjects=p.subjects), progress=stages.progress)
+    else:
+        from motionsynth.data.library import read_library
+
+        motions = read_library(data, progress=stages.progress).motions
+        if not motions:
+            raise DataError(f"--data {data}: no motions could be read from it")
+    prepared = prepare(
+        motions, PrepareOptions(test_fraction=p.test_fraction, seed=0), source=source, progress=stages.progress
+    )
+    if p.windows_per_group:
+        from motionsynth.workflows.reproduce import _cap
+
+        prepared = subset(prepared, _cap(prepared, p.windows_per_group), prepared.select("test"), source=source)
+    return load_prepared(save_prepared(prepared, path, overwrite=True))
+
+
+def _train(stages: Stages, name: str, config: Config) -> Path:
+    """The model's run: read back when finished, resumed when started, else trained."""
+    folder = stages.out / "models" / name
+    done = folder / "done.json"
+    if done.is_file():
+        return stages.out / json.loads(done.read_text())["run"]
+    folder.mkdir(parents=True, exist_ok=True)
+    runs = sorted(r for r in (folder / "runs").glob("*") if checkpoints(r)) if (folder / "runs").is_dir() else []
+    if runs:
+        stages.say(f"      resuming {runs[-1].name}")
+        run = resume(runs[-1], progress=stages.progress, alone=True)
+    else:
+        run = train(config, stages.out / "prepared", folder / "runs", progress=stages.progress, alone=True)
+    payload = load_checkpoint(checkpoints(run)[-1])
+    step, seconds = int(payload["step"]), float(payload["trainer"].get("elapsed", 0.0))
+    stages.say(f"      {name}: {step} iterations in {seconds:.0f} s")
+    write_bytes_atomic(
+        done, json.dumps({"run": str(run.relative_to(stages.out)), "iterations": step, "seconds": seconds}).encode()
+    )
+    return run
+
+
+# --- measures ---------------------------------------------------------------------------------
+
+
+def action_index(prepared: PreparedData, index: np.ndarray) -> dict[str, np.ndarray]:
+    actions = prepared.labels["action"][index]
+    return {a: index[actions == a] for a in sorted(set(actions.tolist()))}
+
+
+def rollout_seeds(index: np.ndarray, count: int) -> np.ndarray:
+    """``count`` windows evenly spaced over ``index``."""
+    return index[np.linspace(0, index.size - 1, min(count, index.size)).astype(int)]
+
+
+def real_reference(prepared: PreparedData, test: np.ndarray, prior: int) -> dict:
+    """Real held-out data's own values of every measure (the denominators of the ratios)."""
+    out = {}
+    rng = np.random.default_rng(0)
+    for action, index in action_index(prepared, test).items():
+        clips = prepared.windows[index].astype(np.float64)
+        fps = prepared.fps[index]
+        segments = flat(clips[:, prior:])
+        half = len(segments) // 2
+        order = rng.permutation(len(segments))
+        out[action] = {
+            "clips": int(len(index)),
+            "fps_median": float(np.median(fps)),
+            "acceleration_m_per_s2": quality.per_clip(quality.acceleration, clips, fps),
+            "energy_m_per_s": quality.per_clip(quality.energy, clips, fps),
+            "foot_skating_ratio": quality.per_clip(
+                lambda c, f: quality.skating_ratio(c, f, prepared.skeleton), clips, fps
+            ),
+            "median_frame_step_m": float(np.median(frame_steps(clips))),
+            "npss_real_vs_real": quality.npss(segments[order[:half]], segments[order[half:]]),
+        }
+    return out
+
+
+def _scores(stages: Stages, name: str, run: Path, prepared: PreparedData, evaluator: Evaluator, real: dict) -> dict:
+    path = stages.out / "models" / name / "scores.json"
+    if path.is_file():
+        return json.loads(path.read_text())
+    from motionsynth.workflows.reproduce import generate_for_windows
+
+    p = stages.preset
+    synthesizer = Synthesizer.from_run(run)
+    prior = synthesizer.config.model.prior
+    test, train_index = prepared.select("test"), prepared.select("train")
+    started = time.time()
+    generated = flat(generate_for_windows(synthesizer, prepared, test))  # (N, W - P, C)
+    real_clips = flat(prepared.windows[test, prior:])
+    g_features, g_predicted = evaluator.features(generated)
+    r_features, _ = evaluator.features(real_clips)
+    y = evaluator.labels(prepared.labels["action"][test])
+    statistics = _set_statistics(g_features, r_features, y, evaluator.classes, p.repetitions)
+    statistics["recognition_accuracy"] = float(np.mean(g_predicted == y))
+    stages.say("      classification accuracy score (a classifier trained on generated clips only)")
+    cas = _classification_accuracy_score(synthesizer, prepared, train_index, real_clips, y, evaluator, p)
+    stages.say(f"      {p.rollout_seconds:g} s rollouts, {p.rollout_samples} per action")
+    rollouts = {
+        action: rollout_measures(synthesizer, prepared, index, p.rollout_seconds, p.rollout_samples, real[action])
+        for action, index in action_index(prepared, test).items()
+    }
+    done = json.loads((stages.out / "models" / name / "done.json").read_text())
+    scores = {
+        "model": synthesizer.config.model.kind,
+        "algorithm": synthesizer.config.train.algorithm if synthesizer.config.model.kind != "lstm" else "mse",
+        "config": synthesizer.config.name,
+        "iterations": done["iterations"],
+        "training_seconds": done["seconds"],
+        "parameters": int(sum(t.numel() for t in synthesizer.generator.parameters())),
+        "short_horizon": statistics,
+        "classification_accuracy_score": cas,
+        "rollouts": rollouts,
+        "measure_seconds": time.time() - started,
+    }
+    write_bytes_atomic(path, json.dumps(scores, indent=1).encode())
+    return scores
+
+
+def _set_statistics(g: np.ndarray, r: np.ndarray, y: np.ndarray, classes, repetitions: int) -> dict:
+    runs: dict[str, list] = {"fid": [], "fid_floor": [], "diversity": [], "diversity_real": [],
+                             "multimodality": [], "multimodality_real": []}  # fmt: skip
+    per_class: dict[str, dict[str, list]] = {c: {"fid": [], "fid_floor": []} for c in classes}
+    size = 0
+    for rep in range(repetitions):
+        rng = np.random.default_rng(rep)
+        model, floor, size = quality.split_fid(g, r, rng)
+        runs["fid"].append(model)
+        runs["fid_floor"].append(floor)
+        runs["diversity"].append(quality.diversity(g, 200, rng))
+        runs["diversity_real"].append(quality.diversity(r, 200, rng))
+        runs["multimodality"].append(quality.multimodality(g, y, 20, rng))
+        runs["multimodality_real"].append(quality.multimodality(r, y, 20, rng))
+        for i, c in enumerate(classes):
+            members = np.flatnonzero(y == i)
+            if len(members) >= 8:
+                model, floor, _ = quality.split_fid(g[members], r[members], rng)
+                per_class[c]["fid"].append(model)
+                per_class[c]["fid_floor"].append(floor)
+    out = {k: _interval(v) for k, v in runs.items()}
+    out["fid_over_floor"] = out["fid"]["mean"] / max(out["fid_floor"]["mean"], 1e-12)
+    out["diversity_over_real"] = out["diversity"]["mean"] / out["diversity_real"]["mean"]
+    out["multimodality_over_real"] = out["multimodality"]["mean"] / out["multimodality_real"]["mean"]
+    out["fid_set_size"] = size
+    out["per_action"] = {
+        c: {"fid": _interval(v["fid"]), "fid_floor": _interval(v["fid_floor"]),
+            "fid_over_floor": float(np.mean(v["fid"]) / max(np.mean(v["fid_floor"]), 1e-12))}
+        for c, v in per_class.items() if v["fid"]
+    }  # fmt: skip
+    return out
+
+
+def _interval(values) -> dict:
+    v = np.asarray(values, np.float64)
+    return {
+        "mean": float(v.mean()),
+        "ci95": float(1.96 * v.std(ddof=1) / np.sqrt(len(v))) if len(v) > 1 else 0.0,
+        "n": len(v),
+    }
+
+
+def _classification_accuracy_score(synthesizer, prepared, train_index, real_clips, y, evaluator, p) -> dict:
+    """Ravuri & Vinyals' score: a classifier trained only on clips generated from the training
+    subjects' seeds (with their labels), tested on held-out real clips, over the accuracy of
+    the same classifier trained on real clips (the evaluator's)."""
+    from motionsynth.workflows.reproduce import generate_for_windows
+
+    clips = flat(generate_for_windows(synthesizer, prepared, train_index, seed=7))
+    labels = evaluator.labels(prepared.labels["action"][train_index])
+    pool = Pool(np.concatenate([clips, real_clips]), np.concatenate([labels, y]), evaluator.classes)
+    task = Task("generated-only", np.arange(len(clips)), np.arange(len(clips), len(clips) + len(y)), seed=0)
+    (predicted,) = train_batched(pool, [task], p.classifier)
+    accuracy = float(np.mean(predicted == y))
+    recall = recall_per_class(predicted, y, evaluator.classes)
+    return {
+        "accuracy": accuracy,
+        "real_trained_accuracy": evaluator.accuracy,
+        "score": accuracy / max(evaluator.accuracy, 1e-12),
+        "per_action": {c: recall[c] / max(evaluator.recall[c], 1e-12) for c in evaluator.classes},
+        "per_action_recall": recall,
+    }
+
+
+def rollout_measures(
+    synthesizer: Synthesizer, prepared: PreparedData, index: np.ndarray, seconds: float, samples: int, real: dict
+) -> dict:
+    """The long-horizon measures of ``samples`` rollouts of ``seconds`` from seeds among
+    windows ``index`` (one action), against that action's real reference values."""
+    seeds = rollout_seeds(index, samples)
+    positions, fps = rollout_positions(synthesizer, prepared, seeds, seconds)
+    c = synthesizer.config.model
+    skeleton = prepared.skeleton
+    seed_part = positions[:, : c.prior]
+    reference = quality.bone_lengths(seed_part, skeleton.bones).mean(axis=1)
+    per_second = quality.bone_error_by_second(positions, reference, skeleton.bones, fps)
+    second = max(1, int(round(fps)))
+    early = positions[:, second : 5 * second]
+    late = positions[:, -5 * second :]
+    window = prepared.windows.shape[1] - c.prior
+    ground = seed_part[:, :, [skeleton.index("left_ankle"), skeleton.index("right_ankle")], 2].min(axis=(1, 2))
+    real_segments = flat(prepared.windows[index, c.prior :])
+    npss_early = quality.npss(flat(quality.segments(positions, c.prior, 5 * second, window)), real_segments)
+    npss_late = quality.npss(
+        flat(quality.segments(positions, positions.shape[1] - 5 * second, positions.shape[1], window)), real_segments
+    )
+    late_energy = quality.energy(late, fps)
+    skating = quality.skating_ratio(positions[:, c.prior :], fps, skeleton, ground)
+    finite = bool(np.isfinite(positions).all() and np.abs(positions).max() < 10.0)
+    return {
+        "samples": int(len(seeds)),
+        "fps": fps,
+        "frames": int(positions.shape[1]),
+        "bone_error_1_5s": float(quality.bone_error_by_second(early, reference, skeleton.bones, fps).mean()),
+        "bone_error_25_30s": float(quality.bone_error_by_second(late, reference, skeleton.bones, fps).mean()),
+        "bone_error_max_per_second": float(per_second.max()),
+        "acceleration_25_30s_over_real": quality.acceleration(late, fps) / real["acceleration_m_per_s2"],
+        "energy_25_30s_over_real": late_energy / real["energy_m_per_s"],
+        "energy_1_5s_over_real": quality.energy(early, fps) / real["energy_m_per_s"],
+        "foot_skating": skating,
+        "foot_skating_over_real": (skating + SKATING_EPSILON) / (real["foot_skating_ratio"] + SKATING_EPSILON),
+        "npss_0_5s": npss_early,
+        "npss_25_30s": npss_late,
+        "npss_late_over_early": npss_late / max(npss_early, 1e-12),
+        "seam_jump_over_real_step": quality.seam_ratio(positions, c.prior, c.future, real["median_frame_step_m"]),
+        "frozen": bool(late_energy < 0.1 * real["energy_m_per_s"]),
+        "exploding": not finite,
+    }
+
+
+def rollout_positions(
+    synthesizer: Synthesizer, prepared: PreparedData, seeds: np.ndarray, seconds: float
+) -> tuple[np.ndarray, float]:
+    """(N, T, J, 3) metres: ``seconds`` of motion (seed included) continuing the first P frames
+    of windows ``seeds``, conditioned on their labels, at their median frame rate."""
+    c = synthesizer.config.model
+    spec = synthesizer.spec
+    fps = float(np.median(prepared.fps[seeds]))
+    frames = int(round(seconds * fps))
+    steps = -(-(frames - c.prior) // c.future)
+    prior = synthesizer.normaliser.transform(prepared.windows[seeds, : c.prior]).reshape(len(seeds), c.prior, -1)
+    control = np.stack([spec.encode({f: str(prepared.labels[f][i]) for f in spec.fields}) for i in seeds])
+    generated = synthesizer.continue_normalised(prior, control, steps, seed=0)
+    sequences = np.concatenate([prior, generated], axis=1)[:, :frames]
+    positions = synthesizer.normaliser.inverse(sequences).reshape(len(seeds), frames, -1, 3)
+    return positions.astype(np.float64), fps
+
+
+def _pictures(stages: Stages, runs: dict, prepared: PreparedData, test: np.ndarray) -> dict:
+    """Per action: a held-out real window on top, then each model's first rollout."""
+    try:
+        from motionsynth.viz.render import pose_strip
+    except ImportError:
+        return {"note": "install motionsynth[viz] for pose strips"}
+    from motionsynth.core.motion import Motion
+
+    p = stages.preset
+    synthesizers = {name: Synthesizer.from_run(run) for name, run in runs.items()}
+    written = {}
+    for action, index in action_index(prepared, test).items():
+        seed = rollout_seeds(index, p.rollout_samples)[:1]
+        fps = float(prepared.fps[seed[0]])
+        motions = [Motion(prepared.windows[seed[0]], fps, prepared.skeleton, labels={"action": action}, source="real")]
+        titles = [f"real, held-out subject {prepared.subjects[seed[0]]} ({motions[0].duration:.1f} s)"]
+        for name, synthesizer in synthesizers.items():
+            positions, rate = rollout_positions(synthesizer, prepared, seed, p.rollout_seconds)
+            motions.append(Motion(positions[0], rate, prepared.skeleton, labels={"action": action}, source="generated"))
+            titles.append(f"{name}: {p.rollout_seconds:g} s from the same seed")
+        path = stages.out / f"rollouts-{action}.png"
+        pose_strip(motions, path, poses=12, titles=titles)
+        written[action] = path.name
+    return written

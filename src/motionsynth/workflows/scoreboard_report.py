@@ -1,0 +1,102 @@
+"""``scoreboard.md``: the comparison's tables, with the targets of the model-quality goals."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from motionsynth.core.atomic import write_bytes_atomic
+
+# (key, label, target test or None); a target returns True when the value meets it
+SET_COLUMNS = (
+    ("fid_over_floor", "FID / floor", lambda v: v <= 5.0),
+    ("cas", "CAS", lambda v: v >= 0.9),
+    ("diversity_over_real", "diversity / real", lambda v: abs(v - 1) <= 0.15),
+    ("multimodality_over_real", "multimodality / real", lambda v: abs(v - 1) <= 0.25),
+    ("recognition_accuracy", "recognition acc.", None),
+)
+ROLLOUT_COLUMNS = (
+    ("bone_error_1_5s", "bone err 1-5 s", lambda v: v < 0.005, "{:.2%}"),
+    ("bone_error_25_30s", "bone err 25-30 s", lambda v: v < 0.005, "{:.2%}"),
+    ("acceleration_25_30s_over_real", "accel / real", lambda v: 0.67 <= v <= 1.5, "{:.2f}"),
+    ("energy_25_30s_over_real", "energy 25-30 s / real", lambda v: 0.67 <= v <= 1.5, "{:.2f}"),
+    ("foot_skating_over_real", "skating / real", lambda v: v <= 1.5, "{:.2f}"),
+    ("npss_0_5s", "NPSS 0-5 s", None, "{:.3f}"),
+    ("npss_25_30s", "NPSS 25-30 s", None, "{:.3f}"),
+    ("npss_late_over_early", "NPSS late / early", lambda v: v <= 1.5, "{:.2f}"),
+    ("seam_jump_over_real_step", "seam / real step", None, "{:.2f}"),
+)
+
+
+def _mark(test, value) -> str:
+    if test is None or value is None:
+        return ""
+    return " ✓" if test(value) else " ✗"
+
+
+def _set_row(name: str, scores: dict) -> list[str]:
+    s = scores["short_horizon"]
+    values = {
+        "fid_over_floor": s["fid_over_floor"],
+        "cas": scores["classification_accuracy_score"]["score"],
+        "diversity_over_real": s["diversity_over_real"],
+        "multimodality_over_real": s["multimodality_over_real"],
+        "recognition_accuracy": s["recognition_accuracy"],
+    }
+    cells = [f"{values[k]:.2f}{_mark(test, values[k])}" for k, _, test in SET_COLUMNS]
+    fid = f"{s['fid']['mean']:.2f} ± {s['fid']['ci95']:.2f} (floor {s['fid_floor']['mean']:.2f})"
+    return [name, f"{scores['iterations']} it / {scores['training_seconds']:.0f} s", fid, *cells]
+
+
+def write_markdown(path: Path, board: dict) -> Path:
+    models = board["models"]
+    lines = [
+        f"# Scoreboard ({board['preset']['name']} preset)",
+        "",
+        f"Data: {board['data']['source']}"
+        + (" (SYNTHETIC, not motion capture)" if board["data"]["synthetic"] else "")
+        + f"; {board['data']['train_windows']} training and {board['data']['test_windows']} held-out windows; "
+        f"held-out subjects {', '.join(board['data']['test_subjects'])}.",
+        "",
+        f"Recognition evaluator: accuracy {board['evaluator']['accuracy_on_held_out_real']:.3f} on held-out real clips "
+        f"(trained once on the real training split; cache key {board['evaluator']['cache_key']}).",
+        "",
+        f"Statistics: {board['statistics']}.",
+        "",
+        "✓ / ✗: the model-quality targets (FID <= 5x floor, CAS >= 0.9, diversity within 15 %, multimodality within 25 %; "
+        "bone error < 0.5 %, acceleration and energy at 25-30 s within [0.67, 1.5] x real, foot skating <= 1.5x real, "
+        "NPSS at 25-30 s <= 1.5x its 0-5 s value).",
+        "",
+        "## Short horizon (100 generated frames from every held-out seed)",
+        "",
+        "| model | budget used | FID | " + " | ".join(label for _, label, _ in SET_COLUMNS) + " |",
+        "|" + "---|" * (3 + len(SET_COLUMNS)),
+    ]
+    lines += ["| " + " | ".join(_set_row(name, s)) + " |" for name, s in models.items()]
+    actions = list(next(iter(models.values()))["rollouts"])
+    lines += ["", "Per action: FID / floor, and CAS (generated-only recall / real-trained recall)", "",
+              "| model | " + " | ".join(actions) + " |", "|" + "---|" * (1 + len(actions))]  # fmt: skip
+    for name, s in models.items():
+        per_fid = s["short_horizon"]["per_action"]
+        per_cas = s["classification_accuracy_score"]["per_action"]
+        cells = [
+            f"{per_fid[a]['fid_over_floor']:.1f} / {per_cas[a]:.2f}" if a in per_fid else f"- / {per_cas[a]:.2f}"
+            for a in actions
+        ]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    seconds = board["preset"]["rollout_seconds"]
+    lines += ["", f"## {seconds:g} s rollouts ({board['preset']['rollout_samples']} per action, held-out seeds)", ""]
+    for action in actions:
+        lines += [f"### {action}", "", "| model | " + " | ".join(label for _, label, _, _ in ROLLOUT_COLUMNS) + " | frozen | exploding |",
+                  "|" + "---|" * (3 + len(ROLLOUT_COLUMNS))]  # fmt: skip
+        for name, s in models.items():
+            r = s["rollouts"][action]
+            cells = [fmt.format(r[k]) + _mark(test, r[k]) for k, _, test, fmt in ROLLOUT_COLUMNS]
+            lines.append(f"| {name} | " + " | ".join(cells) + f" | {r['frozen']} | {r['exploding']} |")
+        real = board["real"][action]
+        lines += ["", f"Real {action}: acceleration {real['acceleration_m_per_s2']:.2f} m/s², energy "
+                  f"{real['energy_m_per_s']:.3f} m/s, foot-skating ratio {real['foot_skating_ratio']:.3f}, NPSS real vs real "
+                  f"{real['npss_real_vs_real']:.3f}, {real['clips']} clips at {real['fps_median']:.0f} fps.", ""]  # fmt: skip
+        if action in board.get("pictures", {}):
+            lines += [f"![{action}]({board['pictures'][action]})", ""]
+    write_bytes_atomic(path, "\n".join(lines).encode())
+    return path

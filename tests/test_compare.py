@@ -1,0 +1,92 @@
+"""``motionsynth compare``: the scoreboard end to end on the smoke preset."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from motionsynth import ConfigError
+from motionsynth.workflows.compare import compare, presets
+
+REPO = Path(__file__).resolve().parents[1]
+ROLLOUT_KEYS = {
+    "bone_error_1_5s", "bone_error_25_30s", "bone_error_max_per_second", "acceleration_25_30s_over_real",
+    "energy_25_30s_over_real", "foot_skating", "foot_skating_over_real", "npss_0_5s", "npss_25_30s",
+    "npss_late_over_early", "seam_jump_over_real_step", "frozen", "exploding",
+}  # fmt: skip
+
+
+def cli(*args):
+    env = dict(os.environ, PYTHONPATH=str(REPO / "src"))
+    return subprocess.run(
+        [sys.executable, "-m", "motionsynth", *args], capture_output=True, text=True, env=env, timeout=600
+    )
+
+
+@pytest.fixture(scope="module")
+def board(tmp_path_factory):
+    out = tmp_path_factory.mktemp("compare") / "smoke"
+    result = cli("compare", "--preset", "smoke", "--out", str(out))
+    assert result.returncode == 0, result.stderr[-2000:]
+    return out, json.loads((out / "scoreboard.json").read_text()), result.stdout
+
+
+def test_every_model_is_measured_on_the_same_held_out_subjects(board):
+    out, data, stdout = board
+    assert list(data["models"]) == ["paper", "improved", "lstm"]
+    assert data["data"]["test_subjects"] and data["data"]["synthetic"]
+    assert 0.0 <= data["evaluator"]["accuracy_on_held_out_real"] <= 1.0
+    for name, scores in data["models"].items():
+        s = scores["short_horizon"]
+        assert s["fid_set_size"] == data["data"]["test_windows"] // 2
+        assert s["fid_over_floor"] == pytest.approx(s["fid"]["mean"] / s["fid_floor"]["mean"])
+        # one floor for everyone: the same splits of the same real clips
+        assert s["fid_floor"]["mean"] == data["models"]["paper"]["short_horizon"]["fid_floor"]["mean"]
+        cas = scores["classification_accuracy_score"]
+        assert cas["score"] == pytest.approx(cas["accuracy"] / data["evaluator"]["accuracy_on_held_out_real"])
+        assert set(scores["rollouts"]) == {"knock", "lift", "throw", "walk"}
+        for action, r in scores["rollouts"].items():
+            assert ROLLOUT_KEYS <= set(r), (name, action)
+    improved = data["models"]["improved"]["rollouts"]
+    assert all(r["bone_error_max_per_second"] < 1e-3 for r in improved.values())  # exact by construction
+    paper = data["models"]["paper"]["rollouts"]
+    assert any(r["bone_error_max_per_second"] > 0.01 for r in paper.values())  # positions drift freely
+    assert "[5/5] scoreboard" in stdout
+
+
+def test_report_and_pictures_are_written(board):
+    out, data, _ = board
+    text = (out / "scoreboard.md").read_text()
+    for name in data["models"]:
+        assert f"| {name} |" in text
+    assert "SYNTHETIC" in text and "floor" in text
+    for action, picture in data["pictures"].items():
+        assert (out / picture).stat().st_size > 10_000, action
+
+
+def test_a_second_run_reads_every_stage_back(board):
+    out, data, _ = board
+    again = compare(out, preset="smoke", progress=False)
+    assert again["models"] == data["models"]
+
+
+def test_bad_input_is_one_line(tmp_path):
+    result = cli("compare", "--preset", "smoke", "--out", str(tmp_path / "x"), "--models", "paper,nope")
+    assert result.returncode == 2 and "unknown model 'nope'" in result.stderr and "Traceback" not in result.stderr
+    result = cli("compare", "--preset", "smoke", "--out", str(tmp_path / "y"), "--data", str(tmp_path / "missing"))
+    assert result.returncode == 2 and "does not exist" in result.stderr
+    assert not (tmp_path / "y").exists()
+    result = cli("compare", "--preset", "huge", "--out", str(tmp_path / "z"))
+    assert result.returncode == 2 and "smoke" in result.stderr
+
+
+def test_presets_are_data_and_name_the_default_models():
+    table = presets()
+    assert set(table) == {"smoke", "quick", "full"}
+    assert list(table["quick"].models) == ["paper", "improved", "lstm"]
+    assert table["quick"].budget_seconds > 0
+    with pytest.raises(ConfigError, match="unknown compare preset"):
+        compare("/nonexistent/never", preset="nope")

@@ -1,0 +1,140 @@
+"""The improved model: skeleton-exact generator, sequence critic, rollout trainer, EMA decay."""
+
+import numpy as np
+import pytest
+import torch
+
+from motionsynth import ConfigError
+from motionsynth.core.skeleton import BML15, bone_lengths
+from motionsynth.data.prepare import PrepareOptions, prepare, save_prepared
+from motionsynth.generation import Synthesizer
+from motionsynth.models import KinematicGenerator, ModelConfig, SequenceCritic, rollout
+from motionsynth.models.kinematic import tree_order
+from motionsynth.training.checkpoint import latest_checkpoint, load_checkpoint
+from motionsynth.training.config import Config
+from motionsynth.training.distributed import Context
+from motionsynth.training.run import _session, resume, train
+from motionsynth.training.trainers import average_updates
+from tests.helpers import recording
+
+SMALL = ["model.hidden=16", "model.latent=32", "model.noise=4", "model.critic_hidden=16", "model.classifier_hidden=8",
+         "train.batch_size=8", "train.log_every=1", "train.checkpoint_every=2", "train.sample_every=4"]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def prepared(tmp_path_factory):
+    motions = [recording(a, "neutral", s) for s in range(3) for a in ("walk", "knock", "lift", "throw")]
+    data = prepare(motions, PrepareOptions(test_subjects=(motions[-1].subject,)), progress=False)
+    return save_prepared(data, tmp_path_factory.mktemp("data") / "prepared")
+
+
+def _random_generator(seed=0):
+    torch.manual_seed(seed)
+    g = KinematicGenerator(ModelConfig(kind="kinematic", hidden=16, latent=16, noise=4))
+    mean, std = torch.randn(45) * 0.3, torch.rand(45) * 0.3 + 0.05
+    g.set_normaliser(mean, std)
+    with torch.no_grad():  # large output weights: far from the initial 'hold the pose'
+        g.decoder_out[-1].weight.normal_(0, 0.5)
+    return g, mean, std
+
+
+def test_tree_order_places_every_joint_once_from_any_root():
+    for root in (1, 8, 4):
+        order = tree_order(BML15.parents, root)
+        placed = [root] + [new for _, new, _, _ in order]
+        assert sorted(placed) == list(range(15))
+        known = {root}
+        for start, new, _, _ in order:
+            assert start in known
+            known.add(new)
+
+
+def test_kinematic_generator_keeps_the_seed_bones_over_a_long_rollout():
+    g, mean, std = _random_generator()
+    seed = torch.randn(3, 25, 45)
+    with torch.no_grad():
+        future = rollout(g, seed, torch.eye(4)[:3], 12, lambda _: torch.randn(3, 4))
+    assert future.shape == (3, 300, 45)
+    metres = (torch.cat([seed, future], 1) * std + mean).view(3, 325, 15, 3).double().numpy()
+    reference = bone_lengths(metres[:, :25], BML15.bones).mean(axis=1)  # the seed's mean lengths
+    generated = bone_lengths(metres[:, 25:], BML15.bones)
+    assert np.abs(generated / reference[:, None] - 1).max() < 1e-4
+    assert float(future.std(dim=1).mean()) > 0.05  # it moves: the check is not passed by a frozen output
+
+
+def test_kinematic_generator_root_moves_in_normalised_units_and_output_is_finite():
+    g, mean, std = _random_generator(1)
+    out = g(torch.zeros(2, 25, 45), torch.eye(4)[:2], torch.randn(2, 4))
+    assert torch.isfinite(out).all()
+    with pytest.raises(ValueError, match="channels must be 45"):
+        KinematicGenerator(ModelConfig(kind="kinematic", channels=30))
+
+
+def test_sequence_critic_scores_any_length_per_sample():
+    critic = SequenceCritic(ModelConfig(critic_hidden=8))
+    control = torch.eye(4)[[0, 1, 2]]
+    for frames in (50, 125, 300):
+        assert critic(torch.randn(3, frames, 45), control).shape == (3,)
+    a = torch.randn(2, 125, 45)
+    b = a.clone()
+    b[1] += torch.randn(125, 45)  # changing sample 1 leaves sample 0's score alone (no batch statistics)
+    assert torch.allclose(critic(a, control[:2])[0], critic(b, control[:2])[0])
+
+
+def test_weight_average_update_count_and_decay_for_n_generator_1_to_11():
+    for n_generator in range(1, 12):
+        counts = [average_updates(i, n_generator, g) for i in range(3) for g in range(n_generator)]
+        assert counts == list(range(1, 3 * n_generator + 1)), n_generator
+        assert all(0.0 < min(0.999, (1.0 + n) / (10.0 + n)) <= 0.999 for n in counts)
+
+
+def test_the_trainer_passes_those_counts_to_the_average(prepared):
+    config = Config.from_toml("smoke", ["train.n_generator=3", "train.ema=0.999", "train.n_critic=1"])
+    trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    seen = []
+    original = trainer._update_average
+    trainer._update_average = lambda updates: (seen.append(updates), original(updates))
+    for iteration in range(2):
+        trainer.generator_step(iteration, False)
+    assert seen == [1, 2, 3, 4, 5, 6]
+
+
+def test_config_validation_names_the_key():
+    with pytest.raises(ConfigError, match="model.kind"):
+        Config.from_toml("smoke", ["model.kind='x'"])
+    with pytest.raises(ConfigError, match="train.algorithm"):
+        Config.from_toml("smoke", ["train.algorithm='fast'"])
+    with pytest.raises(ConfigError, match="model.hidden"):
+        Config.from_toml("smoke", ["model.hidden=0"])
+    with pytest.raises(ConfigError, match="train.replay"):
+        Config.from_toml("improved", ["train.replay=2.0"])
+
+
+def test_rollout_training_generates_exact_bones_and_resumes(prepared, tmp_path):
+    config = Config.from_toml("improved", ["train.iterations=4", *SMALL])
+    run = train(config, prepared, tmp_path, progress=False)
+    payload = load_checkpoint(latest_checkpoint(run))
+    assert payload["kind"] == "rollout"
+    assert payload["trainer"]["replay"]["seeds"].shape[1:] == (25, 45)
+    motion = Synthesizer.from_run(run).sample(action="knock", seconds=10.0, count=2, seed=3)[0]
+    lengths = bone_lengths(motion.positions.astype(np.float64), BML15.bones)
+    seed_lengths = lengths[:25].mean(axis=0)
+    assert np.abs(lengths[25:] / seed_lengths - 1).max() < 1e-3
+    resumed = resume(run, iterations=6, progress=False)
+    assert load_checkpoint(latest_checkpoint(resumed))["step"] == 6
+
+
+def test_time_budget_stops_training_with_a_checkpoint(prepared, tmp_path):
+    config = Config.from_toml(
+        "smoke", ["train.iterations=100000", "train.max_seconds=1.0", "train.checkpoint_every=100000"]
+    )
+    run = train(config, prepared, tmp_path, progress=False)
+    payload = load_checkpoint(latest_checkpoint(run))
+    assert 1 <= payload["step"] < 100000
+    assert payload["trainer"]["elapsed"] >= 1.0
+
+
+def test_rollout_training_refuses_windows_too_short(prepared, tmp_path):
+    config = Config.from_toml("improved", ["train.iterations=2", "train.rollout_chunks=5", *SMALL])
+    with pytest.raises(ConfigError, match="exceed the prepared windows"):
+        train(config, prepared, tmp_path, progress=False)

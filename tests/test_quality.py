@@ -1,0 +1,85 @@
+"""Known answers for the scoreboard's measures (evaluation/quality.py)."""
+
+import numpy as np
+import pytest
+
+from motionsynth.core.skeleton import BML15
+from motionsynth.evaluation import quality
+
+
+def test_pairs_without_replacement_never_reuse_an_item(rng):
+    a, b = quality.pairs_without_replacement(50, 20, rng)
+    assert len(a) == len(b) == 20
+    assert len(set(a.tolist()) | set(b.tolist())) == 40
+    a, b = quality.pairs_without_replacement(7, 20, rng)  # too few items: as many pairs as fit
+    assert len(a) == 3
+
+
+def test_diversity_has_no_self_pairs(rng):
+    features = np.array([[0.0, 0.0], [3.0, 4.0]])
+    assert quality.diversity(features, 200, rng) == pytest.approx(5.0)  # with replacement this would be < 5
+    labels = np.array([0, 0, 1, 1])
+    four = np.array([[0.0], [2.0], [10.0], [16.0]])
+    assert quality.multimodality(four, labels, 20, rng) == pytest.approx((2.0 + 6.0) / 2)
+
+
+def test_split_fid_compares_equal_sizes_and_sees_a_shift(rng):
+    real = rng.normal(size=(400, 4))
+    model, floor, size = quality.split_fid(real.copy(), real, rng)
+    assert size == 200 and model == pytest.approx(floor)  # generated == real: the same comparison as the floor
+    shifted, floor2, _ = quality.split_fid(real + 2.0, real, np.random.default_rng(1))
+    assert shifted > 10 * floor2 and shifted == pytest.approx(16.0, rel=0.25)
+
+
+def _feet(frames: int, speed: float, height: float, fps: float = 30.0) -> np.ndarray:
+    p = np.zeros((1, frames, 15, 3))
+    p[..., 2] = 1.0
+    for ankle in (BML15.index("left_ankle"), BML15.index("right_ankle")):
+        p[0, :, ankle, 2] = height
+        p[0, :, ankle, 0] = np.arange(frames) * speed / fps
+    return p
+
+
+def test_skating_ratio_planted_sliding_and_lifted_feet():
+    ground = np.zeros(1)
+    assert quality.skating_ratio(_feet(30, 0.0, 0.02), 30.0, BML15, ground) == 0.0
+    assert quality.skating_ratio(_feet(30, 1.0, 0.02), 30.0, BML15, ground) == 1.0
+    assert quality.skating_ratio(_feet(30, 1.0, 0.20), 30.0, BML15, ground) == 0.0  # moving, but in the air
+    assert quality.skating_ratio(_feet(30, 0.4, 0.02), 30.0, BML15, ground) == 0.0  # below 0.5 m/s
+
+
+def test_npss_is_zero_for_the_same_spectrum_and_grows_with_frequency_change():
+    t = np.arange(100) / 30.0
+    slow = np.stack([np.sin(2 * np.pi * 1.0 * t + phase) for phase in np.linspace(0, 3, 8)])[..., None]
+    fast = np.stack([np.sin(2 * np.pi * 4.0 * t + phase) for phase in np.linspace(0, 3, 8)])[..., None]
+    assert quality.npss(slow, slow[::-1]) == pytest.approx(0.0, abs=1e-9)  # phase does not matter
+    assert quality.npss(fast, slow) > 5.0
+
+
+def test_seam_ratio_is_one_for_constant_velocity_and_sees_a_jump():
+    p = np.zeros((2, 125, 15, 3))
+    p[..., 0] = np.arange(125)[None, :, None] * 0.01
+    assert quality.seam_ratio(p, 25, 25, 0.01) == pytest.approx(1.0)
+    p[:, 50:, :, 0] += 0.05  # one seam of four jumps by 5 extra steps
+    assert quality.seam_ratio(p, 25, 25, 0.01) == pytest.approx((1 + 6 + 1 + 1) / 4)
+
+
+def test_bone_error_by_second_and_segments():
+    p = np.zeros((1, 60, 15, 3))
+    for j, parent in enumerate(BML15.parents):
+        if parent >= 0:
+            p[0, :, j] = p[0, :, parent] + [0, 0, -0.1]
+    reference = np.full((1, len(BML15.bones)), 0.1)
+    assert quality.bone_error_by_second(p, reference, BML15.bones, 30.0) == pytest.approx([0.0, 0.0])
+    assert quality.bone_error_by_second(p * 1.1, reference, BML15.bones, 30.0) == pytest.approx([0.1, 0.1])
+    assert quality.segments(p, 5, 60, 20).shape == (2, 20, 15, 3)
+
+
+def test_acceleration_and_energy_in_si_units():
+    p = np.zeros((1, 31, 15, 3))
+    t = np.arange(31) / 30.0
+    p[0, :, :, 0] = (0.5 * 2.0 * t**2)[:, None]  # 2 m/s^2 along x
+    assert quality.acceleration(p, 30.0) == pytest.approx(2.0)
+    q = np.zeros((1, 31, 15, 3))
+    q[0, :, :, 1] = (1.5 * t)[:, None]
+    assert quality.energy(q, 30.0) == pytest.approx(1.5)
