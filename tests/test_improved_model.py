@@ -138,3 +138,22 @@ def test_rollout_training_refuses_windows_too_short(prepared, tmp_path):
     config = Config.from_toml("improved", ["train.iterations=2", "train.rollout_chunks=5", *SMALL])
     with pytest.raises(ConfigError, match="exceed the prepared windows"):
         train(config, prepared, tmp_path, progress=False)
+
+
+def test_plain_progress_prints_about_every_five_percent_of_iterations_or_time():
+    import io
+
+    from motionsynth.training.run import PlainProgress
+
+    out = io.StringIO()
+    progress = PlainProgress("training x", 1000, 0.0, out)
+    for step in range(1, 1001):
+        progress.update(step, step * 0.01, step == 1000)
+    lines = out.getvalue().splitlines()
+    assert 20 <= len(lines) <= 22 and "100% (iteration 1000)" in lines[-1]
+    assert "about 5 s to go" in next(line for line in lines if " 50%" in line)
+    out = io.StringIO()
+    progress = PlainProgress("training y", 10**6, 10.0, out)  # a time budget ends first
+    for step in range(1, 101):
+        progress.update(step, step * 0.1, step == 100)
+    assert 20 <= len(out.getvalue().splitlines()) <= 22

@@ -222,6 +222,9 @@ def _loop(session: Session, run: Path, start: int, progress: bool) -> None:
         disable=not (progress and context.main) or None,
         dynamic_ncols=True,
     )
+    plain = None
+    if progress and context.main and bar.disable:  # not a terminal (a log file, a pipe): plain lines
+        plain = PlainProgress(f"training {run.name}", t.iterations, t.max_seconds)
     window: dict[str, list[float]] = defaultdict(list)
     clock, since = time.perf_counter(), start
     try:
@@ -234,6 +237,8 @@ def _loop(session: Session, run: Path, start: int, progress: bool) -> None:
             for k, v in stats.items():
                 window[k].append(v)
             bar.update()
+            if plain is not None:
+                plain.update(step, trainer.elapsed, last)
             if context.main and step % t.log_every == 0:
                 now = time.perf_counter()
                 line = {
@@ -269,6 +274,25 @@ def _loop(session: Session, run: Path, start: int, progress: bool) -> None:
         bar.close()
         if writer is not None:
             writer.close()
+
+
+class PlainProgress:
+    """A line about every 5 % of an iteration count or a time budget, whichever comes first,
+    with the elapsed time and an estimate of what remains: progress that shows in a log."""
+
+    def __init__(self, label: str, total: int, seconds: float = 0.0, stream=None) -> None:
+        self.label, self.total, self.seconds, self.stream = label, total, seconds, stream
+        self.shown = -1
+
+    def update(self, step: int, elapsed: float, last: bool = False) -> None:
+        fraction = max(step / self.total, elapsed / self.seconds if self.seconds else 0.0)
+        tick = int(min(fraction, 1.0) * 20)
+        if tick <= self.shown and not last:
+            return
+        self.shown = tick
+        remaining = elapsed * (1 - fraction) / fraction if 0 < fraction < 1 and not last else 0.0
+        print(f"{self.label}: {min(fraction, 1.0):4.0%} (iteration {step}), {elapsed:.0f} s elapsed, "
+              f"about {remaining:.0f} s to go", file=self.stream, flush=True)  # fmt: skip
 
 
 def _record_replicas(session: Session, run: Path) -> None:

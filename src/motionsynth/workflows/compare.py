@@ -401,7 +401,9 @@ def rollout_measures(
     skeleton = prepared.skeleton
     seed_part = positions[:, : c.prior]
     reference = quality.bone_lengths(seed_part, skeleton.bones).mean(axis=1)
-    per_second = quality.bone_error_by_second(positions, reference, skeleton.bones, fps)
+    per_second = quality.bone_error_by_second(
+        positions[:, c.prior :], reference, skeleton.bones, fps
+    )  # generated frames
     second = max(1, int(round(fps)))
     early = positions[:, second : 5 * second]
     late = positions[:, -5 * second :]

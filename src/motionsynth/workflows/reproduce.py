@@ -66,14 +66,20 @@ class Preset:
     rollout_seconds: tuple[float, ...] = (10.0, 30.0)
 
 
+# The improved model (docs/improved-model.md) at the smoke preset's sizes.
+SMOKE_IMPROVED = (
+    "train.iterations=4", "model.hidden=16", "model.latent=32", "model.noise=4", "model.critic_hidden=16",
+    "model.classifier_hidden=8", "train.batch_size=8", "train.log_every=1", "train.checkpoint_every=2",
+)  # fmt: skip
+
 PRESETS = {
     "smoke": Preset(
-        "smoke", 6, 3, ("smoke", ()), ("smoke", ("model.kind='lstm'", "train.lr=0.001")), ("no-attention",),
+        "smoke", 6, 3, ("improved", SMOKE_IMPROVED), ("smoke", ("model.kind='lstm'", "train.lr=0.001")), ("no-attention",),
         3, 3, ClassifierConfig(steps=15, batch_size=16, hidden=16, features=16), 3,
     ),
     "fast": Preset(
         "fast", 30, 10,
-        ("quickstart", ("train.iterations=400", "train.sample_every=100000", "train.checkpoint_every=200")),
+        ("improved", ("train.iterations=400", "train.sample_every=100000", "train.checkpoint_every=200")),
         ("lstm", ("train.iterations=400", "model.lstm_hidden=128", "train.batch_size=32", "data.pair_stride=5",
                   "train.sample_every=100000", "train.checkpoint_every=200", "train.log_every=25")),
         (), 5, 10, ClassifierConfig(steps=300, batch_size=32, hidden=32, features=32), 20,
@@ -234,7 +240,8 @@ def _models(p: Preset, label: str) -> dict:
     control = ["action"] if label == "action" else ["action", "affect"]
     extra = (f"data.control={json.dumps(control)}",)
     name, overrides = p.attention
-    out = {"attention": ("Attention WGAN-GP", Config.from_toml(name, [*overrides, *extra, "name='attention'"]))}
+    display = "Attention WGAN-GP (improved)" if name == "improved" else "Attention WGAN-GP"
+    out = {"attention": (display, Config.from_toml(name, [*overrides, *extra, "name='attention'"]))}
     name, overrides = p.lstm
     out["lstm"] = ("LSTM", Config.from_toml(name, [*overrides, *extra, "name='lstm'"]))
     for ablation in p.ablations:
