@@ -111,7 +111,7 @@ def test_config_validation_names_the_key():
 
 
 def test_rollout_training_generates_exact_bones_and_resumes(prepared, tmp_path):
-    config = Config.from_toml("improved", ["train.iterations=4", *SMALL])
+    config = Config.from_toml("improved", ["train.iterations=4", "train.mirror=0.5", *SMALL])
     run = train(config, prepared, tmp_path, progress=False)
     payload = load_checkpoint(latest_checkpoint(run))
     assert payload["kind"] == "rollout"
@@ -157,3 +157,15 @@ def test_plain_progress_prints_about_every_five_percent_of_iterations_or_time():
     for step in range(1, 101):
         progress.update(step, step * 0.1, step == 100)
     assert 20 <= len(out.getvalue().splitlines()) <= 22
+
+
+def test_mirroring_swaps_sides_and_twice_gives_the_motion_back(prepared):
+    config = Config.from_toml("improved", ["train.mirror=1.0", *SMALL])
+    trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    prior, future, _ = trainer._batch()
+    frames = torch.cat([prior, future], 1)
+    once = trainer._mirrored(frames)
+    assert torch.allclose(trainer._mirrored(once), frames, atol=1e-4)
+    metres, mirrored = trainer._metres(frames), trainer._metres(once)
+    left, right = BML15.index("left_wrist"), BML15.index("right_wrist")
+    assert torch.allclose(mirrored[..., left, 1], -metres[..., right, 1], atol=1e-4)

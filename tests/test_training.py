@@ -194,9 +194,9 @@ def test_non_finite_loss_stops_with_a_message_and_keeps_the_last_good_checkpoint
     calls = {"n": 0}
     real_blend = losses.blend_loss
 
-    def exploding(prior, future):
+    def exploding(prior, future, form="position"):
         calls["n"] += 1
-        value = real_blend(prior, future)
+        value = real_blend(prior, future, form)
         return value * float("nan") if calls["n"] > 6 else value
 
     monkeypatch.setattr(losses, "blend_loss", exploding)

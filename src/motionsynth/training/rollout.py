@@ -115,28 +115,12 @@ class RolloutTrainer(AdversarialTrainer):
         epsilon = torch.rand(len(prior), generator=self.random).to(prior.device)
         same = (control == real_control).all(dim=1)
         mixed = losses.interpolate(real, generated, torch.where(same, epsilon, torch.zeros_like(epsilon)))
-        mixed_control = control
         penalty = _finite(
-            losses.gradient_penalty(lambda m: self.networks["critic"](m, mixed_control), mixed),
+            losses.gradient_penalty(lambda m: self.networks["critic"](m, control), mixed),
             "gradient penalty",
             iteration,
         )
-        loss = _finite(
-            losses.critic_loss(real_scores, fake_scores, penalty, self.config.loss.gradient_penalty),
-            "critic",
-            iteration,
-        )
-        self.optimisers["critic"].zero_grad(set_to_none=True)
-        loss.backward()
-        out = {
-            "critic/loss": float(loss.detach()),
-            "critic/gradient_penalty": float(penalty.detach()),
-            "critic/wasserstein": float((real_scores.mean() - fake_scores.mean()).detach()),
-        }
-        if norms:
-            out["grad_norm/critic"] = _gradient_norm(self.networks["critic"])
-        self.optimisers["critic"].step()
-        return out
+        return self._critic_update(real_scores, fake_scores, penalty, iteration, norms)
 
     def _chunks(self, frames: torch.Tensor, control: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         f = self.config.model.future
@@ -146,18 +130,7 @@ class RolloutTrainer(AdversarialTrainer):
     def classifier_step(self, iteration: int, norms: bool) -> dict:
         _, future, control = self._real()
         chunks, labels = self._chunks(future, control)
-        logits = self.wrapped["classifier"](chunks)
-        loss = _finite(losses.classification_loss(logits, labels, self.fields), "classifier", iteration)
-        self.optimisers["classifier"].zero_grad(set_to_none=True)
-        loss.backward()
-        out = {
-            "classifier/loss": float(loss.detach()),
-            "classifier/accuracy_real": losses.classification_accuracy(logits.detach(), labels, self.fields),
-        }
-        if norms:
-            out["grad_norm/classifier"] = _gradient_norm(self.networks["classifier"])
-        self.optimisers["classifier"].step()
-        return out
+        return self._classifier_update(chunks, labels, iteration, norms)
 
     def generator_step(self, iteration: int, norms: bool) -> dict:
         w, t = self.config.loss, self.config.train

@@ -175,6 +175,10 @@ class AdversarialTrainer(Trainer):
         mixed = losses.interpolate(real, generated, torch.rand(len(prior), generator=self.random).to(prior.device))
         real_scores, fake_scores = self.wrapped["critic"](torch.cat([real, generated])).split(len(prior))
         penalty = _finite(losses.gradient_penalty(self.networks["critic"], mixed), "gradient penalty", iteration)
+        return self._critic_update(real_scores, fake_scores, penalty, iteration, norms)
+
+    def _critic_update(self, real_scores, fake_scores, penalty, iteration: int, norms: bool) -> dict:
+        """Eq. 6 from the critic's scores and penalty, one Adam step; the logged values."""
         loss = _finite(
             losses.critic_loss(real_scores, fake_scores, penalty, self.config.loss.gradient_penalty),
             "critic",
@@ -195,6 +199,10 @@ class AdversarialTrainer(Trainer):
     def classifier_step(self, iteration: int, norms: bool) -> dict:
         """Alg. 1 lines 14-18: the classifier learns on real futures only."""
         _, future, control = self._batch()
+        return self._classifier_update(future, control, iteration, norms)
+
+    def _classifier_update(self, future: torch.Tensor, control: torch.Tensor, iteration: int, norms: bool) -> dict:
+        """Eq. 11 on real futures (B, F, C), one Adam step; the logged values."""
         logits = self.wrapped["classifier"](future)
         loss = _finite(losses.classification_loss(logits, control, self.fields), "classifier", iteration)
         self.optimisers["classifier"].zero_grad(set_to_none=True)
