@@ -172,10 +172,16 @@ def test_kill_with_sigkill_then_resume_completes(prepared, tmp_path):
     assert steps == list(range(1, 41))
 
 
-def test_two_process_gloo_training(prepared, tmp_path):
+IMPROVED_SMALL = ("model.hidden=16", "model.latent=32", "model.noise=4", "model.critic_hidden=16", "model.classifier_hidden=8",
+                  "train.batch_size=8", "train.iterations=4", "train.log_every=1", "train.checkpoint_every=2")  # fmt: skip
+
+
+@pytest.mark.parametrize("config", ["smoke", "improved"])
+def test_two_process_gloo_training(prepared, tmp_path, config):
+    sets = [] if config == "smoke" else [item for s in IMPROVED_SMALL for item in ("--set", s)]
     result = subprocess.run(
         [sys.executable, "-m", "torch.distributed.run", "--nproc-per-node", "2", "--master-port", str(29500 + random.Random().randint(0, 2000)),
-         "-m", "motionsynth", "train", "--config", "smoke", "--data", str(prepared), "--out", str(tmp_path), "--set", "train.device='cpu'"],
+         "-m", "motionsynth", "train", "--config", config, "--data", str(prepared), "--out", str(tmp_path), "--set", "train.device='cpu'", *sets],
         env=dict(os.environ, PYTHONPATH=str(REPO / "src"), OMP_NUM_THREADS="1"), capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert result.returncode == 0, result.stderr[-3000:]

@@ -11,7 +11,7 @@ from motionsynth.models.generator import AttentionGenerator
 from motionsynth.models.kinematic import KinematicGenerator, SequenceCritic
 from motionsynth.models.lstm import LSTMGenerator
 from motionsynth.models.recognition import MotionCNN
-from motionsynth.models.rollout import rollout
+from motionsynth.models.rollout import Rollout, rollout
 
 __all__ = [
     "AttentionGenerator",
@@ -21,6 +21,7 @@ __all__ = [
     "LSTMGenerator",
     "ModelConfig",
     "MotionCNN",
+    "Rollout",
     "SelfAttention1d",
     "SequenceCritic",
     "build_generator",

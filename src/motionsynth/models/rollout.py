@@ -31,3 +31,20 @@ def rollout(
         pieces.append(future)
         history = torch.cat([history[:, -prior_frames:], future], dim=1)
     return torch.cat(pieces, dim=1)
+
+
+class Rollout(nn.Module):
+    """A generator rolled out for ``steps`` calls as one module, so that one forward covers
+    every chunk (what DistributedDataParallel needs to average the gradients of all of them).
+
+    ``forward(seed (B, P, C), control (B, Y), noise (B, steps, N) or None) -> (B, steps * F, C)``.
+    """
+
+    def __init__(self, generator: nn.Module, steps: int) -> None:
+        super().__init__()
+        self.generator, self.steps = generator, steps
+
+    def forward(self, seed: torch.Tensor, control: torch.Tensor, noise: torch.Tensor | None = None) -> torch.Tensor:
+        return rollout(
+            self.generator, seed, control, self.steps, None if noise is None else (lambda step: noise[:, step])
+        )

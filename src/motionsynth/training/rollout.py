@@ -22,9 +22,10 @@ from collections import defaultdict
 from collections.abc import Sequence
 
 import torch
+from torch.nn.parallel import DistributedDataParallel
 
 from motionsynth.core.errors import TrainingError
-from motionsynth.models import SequenceCritic, rollout
+from motionsynth.models import Rollout, SequenceCritic
 from motionsynth.training import losses
 from motionsynth.training.config import Config
 from motionsynth.training.distributed import Context
@@ -55,6 +56,11 @@ class RolloutTrainer(AdversarialTrainer):
                 f"the rollout trainer needs sequences of {expected} frames, got {source.prior + source.future}"
             )
         self._add("critic", SequenceCritic(config.model), t.lr, (t.beta1, t.beta2))
+        # the whole rollout as one module: under DDP, one forward covers every chunk
+        rolled = Rollout(self.networks["generator"], t.rollout_chunks)
+        self.wrapped["rollout"] = (
+            DistributedDataParallel(rolled, device_ids=self._device_ids()) if context.distributed else rolled
+        )
         self.mirror_order = torch.as_tensor(list(mirror), device=context.device)
         self.replay_seeds: torch.Tensor | None = None  # (R, P, C) the ends of earlier rollouts
         self.replay_controls: torch.Tensor | None = None
@@ -97,8 +103,10 @@ class RolloutTrainer(AdversarialTrainer):
             self.replay_seeds = torch.cat([ends, self.replay_seeds])[:keep]
             self.replay_controls = torch.cat([controls, self.replay_controls])[:keep]
 
-    def _rollout(self, generator, seeds: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
-        return rollout(generator, seeds, control, self.config.train.rollout_chunks, lambda _: self._noise(len(seeds)))
+    def _rollout(self, rolled, seeds: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
+        chunks = self.config.train.rollout_chunks
+        noise = [self._noise(len(seeds)) for _ in range(chunks)]
+        return rolled(seeds, control, None if noise[0] is None else torch.stack(noise, dim=1))
 
     # --- steps --------------------------------------------------------------------------
 
@@ -106,11 +114,13 @@ class RolloutTrainer(AdversarialTrainer):
         prior, future, real_control = self._real()
         seeds, control = self._seeds(prior, real_control)
         with torch.no_grad():
-            fake = self._rollout(self.networks["generator"], seeds, control)
+            fake = self._rollout(
+                self.wrapped["rollout"].module if self.context.distributed else self.wrapped["rollout"], seeds, control
+            )
         real, generated = torch.cat([prior, future], 1), torch.cat([seeds, fake], 1)
-        critic = self.wrapped["critic"]
-        real_scores = critic(real, real_control)
-        fake_scores = critic(generated, control)
+        # one pass over real and generated sequences (one forward per backward under DDP)
+        scores = self.wrapped["critic"](torch.cat([real, generated]), torch.cat([real_control, control]))
+        real_scores, fake_scores = scores.split(len(prior))
         # interpolate between pairs of the same label: a generated sequence and a real one of its control
         epsilon = torch.rand(len(prior), generator=self.random).to(prior.device)
         same = (control == real_control).all(dim=1)
@@ -142,7 +152,7 @@ class RolloutTrainer(AdversarialTrainer):
             for g in range(t.n_generator):
                 prior, _, control = self._real()
                 seeds, control = self._seeds(prior, control)
-                fake = self._rollout(self.wrapped["generator"], seeds, control)
+                fake = self._rollout(self.wrapped["rollout"], seeds, control)
                 chunks, labels = self._chunks(fake, control)
                 terms = {
                     "adversarial": losses.generator_adversarial_loss(critic(torch.cat([seeds, fake], 1), control)),

@@ -71,10 +71,12 @@ class Trainer:
         self.networks[name] = network
         self.optimisers[name] = torch.optim.Adam(network.parameters(), lr=lr, betas=betas)
         if self.context.distributed:
-            ids = [self.context.device.index] if self.context.device.type == "cuda" else None
-            self.wrapped[name] = DistributedDataParallel(network, device_ids=ids)
+            self.wrapped[name] = DistributedDataParallel(network, device_ids=self._device_ids())
         else:
             self.wrapped[name] = network
+
+    def _device_ids(self) -> list[int] | None:
+        return [self.context.device.index] if self.context.device.type == "cuda" else None
 
     def _noise(self, batch: int) -> torch.Tensor | None:
         size = self.config.model.noise
