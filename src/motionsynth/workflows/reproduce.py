@@ -240,8 +240,8 @@ def _models(p: Preset, label: str) -> dict:
     control = ["action"] if label == "action" else ["action", "affect"]
     extra = (f"data.control={json.dumps(control)}",)
     name, overrides = p.attention
-    display = "Attention WGAN-GP (improved)" if name == "improved" else "Attention WGAN-GP"
-    out = {"attention": (display, Config.from_toml(name, [*overrides, *extra, "name='attention'"]))}
+    # Table I keeps the paper's row names; the report's settings say which preset ("improved") it is
+    out = {"attention": ("Attention WGAN-GP", Config.from_toml(name, [*overrides, *extra, "name='attention'"]))}
     name, overrides = p.lstm
     out["lstm"] = ("LSTM", Config.from_toml(name, [*overrides, *extra, "name='lstm'"]))
     for ablation in p.ablations:
