@@ -79,6 +79,11 @@ def test_bad_input_is_one_line(tmp_path):
     result = cli("compare", "--preset", "smoke", "--out", str(tmp_path / "y"), "--data", str(tmp_path / "missing"))
     assert result.returncode == 2 and "does not exist" in result.stderr
     assert not (tmp_path / "y").exists()
+    (tmp_path / "file.npz").write_bytes(b"x")
+    result = cli("compare", "--preset", "smoke", "--out", str(tmp_path / "w"), "--data", str(tmp_path / "file.npz"))
+    assert result.returncode == 2 and "is not a folder" in result.stderr and not (tmp_path / "w").exists()
+    result = cli("compare", "--preset", "smoke", "--out", str(tmp_path / "v"), "--set", "improved=3")
+    assert result.returncode == 2 and "MODEL:key=value" in result.stderr and "Traceback" not in result.stderr
     result = cli("compare", "--preset", "huge", "--out", str(tmp_path / "z"))
     assert result.returncode == 2 and "smoke" in result.stderr
 
@@ -90,3 +95,11 @@ def test_presets_are_data_and_name_the_default_models():
     assert table["quick"].budget_seconds > 0
     with pytest.raises(ConfigError, match="unknown compare preset"):
         compare("/nonexistent/never", preset="nope")
+
+
+def test_data_may_be_a_prepared_folder(board, tmp_path):
+    out, data, _ = board
+    again = compare(tmp_path / "other", preset="smoke", data=out / "prepared", models=["improved"], progress=False)
+    assert list(again["models"]) == ["improved"] and not again["data"]["synthetic"]
+    assert again["data"]["test_windows"] == data["data"]["test_windows"]
+    assert not (tmp_path / "other" / "prepared").exists()  # trained on the given folder itself

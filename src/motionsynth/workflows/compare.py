@@ -25,6 +25,7 @@ import numpy as np
 
 from motionsynth.core.atomic import write_bytes_atomic
 from motionsynth.core.errors import ConfigError, DataError
+from motionsynth.core.skeleton import bone_lengths
 from motionsynth.data.prepare import PreparedData, PrepareOptions, load_prepared, prepare, save_prepared, subset
 from motionsynth.evaluation import quality
 from motionsynth.evaluation.classify import ClassifierConfig, Pool, Task, train_batched
@@ -108,26 +109,28 @@ def compare(
     unknown = [m for m in chosen if m not in p.models]
     if unknown:
         raise ConfigError(f"unknown model {unknown[0]!r} for preset {preset}; valid: {', '.join(p.models)}")
-    if data is not None and not Path(data).exists():
-        raise DataError(f"--data {data} does not exist (expected a prepared folder or a motion library folder)")
+    extra = _model_overrides(overrides, p)
+    configs = {
+        m: Config.from_toml(p.models[m][0], list(p.models[m][1]) + _budget(p) + extra.get(m, [])) for m in chosen
+    }
+    if data is not None and not Path(data).is_dir():
+        problem = "is not a folder" if Path(data).exists() else "does not exist"
+        raise DataError(f"--data {data} {problem} (expected a prepared folder or a motion library folder)")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     stages = Stages(out, p, progress)
     source = str(Path(data).resolve()) if data else f"synthetic:subjects={p.subjects},seed=0"
     _check_settings(out, {"preset": preset, "source": source, "overrides": sorted(overrides)})
     stages.say(f"[1/5] data ({source})")
-    prepared = _data(stages, data, source)
+    prepared_path = _data(stages, data, source)
+    prepared = load_prepared(prepared_path)
     test, train_index = prepared.select("test"), prepared.select("train")
     if test.size == 0 or train_index.size == 0:
         raise DataError("compare needs held-out subjects and training subjects; the prepared data lack one of them")
-    extra = _model_overrides(overrides, p)
-    configs = {
-        m: Config.from_toml(p.models[m][0], list(p.models[m][1]) + _budget(p) + extra.get(m, [])) for m in chosen
-    }
     runs = {}
     for i, name in enumerate(chosen):
         stages.say(f"[2/5] model {i + 1}/{len(chosen)}: {name} ({_budget_text(configs[name])})")
-        runs[name] = _train(stages, name, configs[name])
+        runs[name] = _train(stages, name, configs[name], prepared_path)
     stages.say("[3/5] recognition evaluator (trained once on real data, cached)")
     from motionsynth.data.synthetic.library import cache_dir
 
@@ -198,13 +201,15 @@ def _check_settings(out: Path, settings: dict) -> None:
         write_bytes_atomic(path, json.dumps(settings).encode())
 
 
-def _data(stages: Stages, data, source: str) -> PreparedData:
+def _data(stages: Stages, data, source: str) -> Path:
+    """The prepared folder every model trains on: ``--data`` itself when it is one, else the
+    library prepared once into ``DIR/prepared``."""
     path = stages.out / "prepared"
     if (path / "manifest.json").is_file():
-        return load_prepared(path)
+        return path
     p = stages.preset
     if data is not None and (Path(data) / "manifest.json").is_file():
-        return load_prepared(data)
+        return Path(data)
     if data is None:
         from motionsynth.data.synthetic import SyntheticSpec, load_synthetic
 
@@ -222,10 +227,10 @@ def _data(stages: Stages, data, source: str) -> PreparedData:
         from motionsynth.workflows.reproduce import _cap
 
         prepared = subset(prepared, _cap(prepared, p.windows_per_group), prepared.select("test"), source=source)
-    return load_prepared(save_prepared(prepared, path, overwrite=True))
+    return save_prepared(prepared, path, overwrite=True)
 
 
-def _train(stages: Stages, name: str, config: Config) -> Path:
+def _train(stages: Stages, name: str, config: Config, data: Path) -> Path:
     """The model's run: read back when finished, resumed when started, else trained."""
     folder = stages.out / "models" / name
     done = folder / "done.json"
@@ -237,7 +242,7 @@ def _train(stages: Stages, name: str, config: Config) -> Path:
         stages.say(f"      resuming {runs[-1].name}")
         run = resume(runs[-1], progress=stages.progress, alone=True)
     else:
-        run = train(config, stages.out / "prepared", folder / "runs", progress=stages.progress, alone=True)
+        run = train(config, data, folder / "runs", progress=stages.progress, alone=True)
     payload = load_checkpoint(checkpoints(run)[-1])
     step, seconds = int(payload["step"]), float(payload["trainer"].get("elapsed", 0.0))
     stages.say(f"      {name}: {step} iterations in {seconds:.0f} s")
@@ -400,7 +405,7 @@ def rollout_measures(
     c = synthesizer.config.model
     skeleton = prepared.skeleton
     seed_part = positions[:, : c.prior]
-    reference = quality.bone_lengths(seed_part, skeleton.bones).mean(axis=1)
+    reference = bone_lengths(seed_part, skeleton.bones).mean(axis=1)
     per_second = quality.bone_error_by_second(
         positions[:, c.prior :], reference, skeleton.bones, fps
     )  # generated frames
