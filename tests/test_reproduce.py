@@ -95,6 +95,12 @@ def test_evaluate_one_run(smoke, tmp_path, capsys):
     assert main(["evaluate", "--run", str(run), "--repetitions", "2", "--out", str(tmp_path / "m.json")]) == 0
     assert json.loads((tmp_path / "m.json").read_text())["run"] == str(run)
     assert "FID" in capsys.readouterr().out
+    from motionsynth.data.prepare import load_prepared, save_prepared, subset
+
+    own = load_prepared(json.loads((run / "data.json").read_text())["prepared"])
+    no_test = save_prepared(subset(own, np.arange(len(own.windows))), tmp_path / "no-test")
+    assert main(["evaluate", "--run", str(run), "--data", str(no_test), "--out", str(tmp_path / "x.json")]) == 2
+    assert "holds no held-out (test) windows" in capsys.readouterr().err and not (tmp_path / "x.json").exists()
 
 
 def test_bad_input_is_one_line(tmp_path, capsys):

@@ -599,8 +599,9 @@ def evaluate_run(
     """``motionsynth evaluate``: motion and standard metrics of one run's generator.
 
     Seeds and real motions: the test split of ``data`` (a prepared folder; default the run's
-    own), every window if it has none, or every window of a motion library folder. The
-    recognition network is trained on the train split (or, without one, on the same windows).
+    own), or of a motion library folder prepared with 20 % of its subjects held out. The
+    recognition network is trained on the train split. Data without both splits are refused:
+    a recogniser trained on the windows it evaluates would flatter every generator.
     """
     from motionsynth.data.synthetic.library import cache_dir
 
@@ -617,12 +618,15 @@ def evaluate_run(
         motions = read_library(path, progress=progress).motions
         if not motions:
             raise DataError(f"--data {path}: neither a prepared folder nor a library with readable motions")
-        windows = prepare(motions, PrepareOptions(), source=str(path), progress=progress)
+        windows = prepare(motions, PrepareOptions(test_fraction=0.2, seed=0), source=str(path), progress=progress)
     test, train = windows.select("test"), windows.select("train")
-    if test.size == 0:
-        test = np.arange(len(windows.windows))
-    if train.size == 0:
-        train = test
+    if test.size == 0 or train.size == 0:
+        missing = "held-out (test)" if test.size == 0 else "training"
+        raise DataError(
+            f"{path} holds no {missing} windows: evaluation needs held-out subjects to generate from and training "
+            "subjects for the recognition network; give --data with both (a prepared folder with a test split, "
+            "or a library folder, of which 20 % of the subjects are then held out)"
+        )
     label = "action"
     result = evaluate_generator(
         synthesizer, windows, test, train, label, PRESETS["fast"].classifier, repetitions, cache_dir()
