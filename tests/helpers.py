@@ -18,3 +18,12 @@ def recording(
         if item[2:] == (action, affect, repetition):
             return make_recording(spec, *item)
     raise KeyError((action, affect, subject, repetition))
+
+
+def free_port() -> int:
+    """A TCP port on this machine that nothing listens on now (for torchrun's rendezvous)."""
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]

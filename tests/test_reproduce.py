@@ -2,7 +2,6 @@
 
 import json
 import os
-import random
 import shutil
 import subprocess
 import sys
@@ -17,6 +16,7 @@ from motionsynth.data.prepare import load_prepared
 from motionsynth.evaluation.protocols import kfold
 from motionsynth.training.checkpoint import checkpoints
 from motionsynth.workflows.reproduce import PRESETS, evaluate_run, reproduce
+from tests.helpers import free_port
 
 PAPER_ROWS = ("real", "real + Attention WGAN-GP", "real + LSTM", "Attention WGAN-GP only", "LSTM only")
 
@@ -117,7 +117,7 @@ def test_bad_input_is_one_line(tmp_path, capsys):
 
 def test_torchrun_spreads_generators_and_classifiers_over_ranks(smoke, tmp_path):
     out, results = smoke
-    port = str(29500 + random.Random().randint(0, 2000))
+    port = str(free_port())
     result = subprocess.run(
         [sys.executable, "-m", "torch.distributed.run", "--nproc-per-node", "2", "--master-port", port,
          "-m", "motionsynth", "reproduce", "--preset", "smoke", "--out", str(tmp_path / "r")],

@@ -18,7 +18,7 @@ from motionsynth.training import losses
 from motionsynth.training.checkpoint import checkpoints, latest_checkpoint, load_checkpoint
 from motionsynth.training.config import Config
 from motionsynth.training.run import resume, train
-from tests.helpers import recording
+from tests.helpers import free_port, recording
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -180,7 +180,7 @@ IMPROVED_SMALL = ("model.hidden=16", "model.latent=32", "model.noise=4", "model.
 def test_two_process_gloo_training(prepared, tmp_path, config):
     sets = [] if config == "smoke" else [item for s in IMPROVED_SMALL for item in ("--set", s)]
     result = subprocess.run(
-        [sys.executable, "-m", "torch.distributed.run", "--nproc-per-node", "2", "--master-port", str(29500 + random.Random().randint(0, 2000)),
+        [sys.executable, "-m", "torch.distributed.run", "--nproc-per-node", "2", "--master-port", str(free_port()),
          "-m", "motionsynth", "train", "--config", config, "--data", str(prepared), "--out", str(tmp_path), "--set", "train.device='cpu'", *sets],
         env=dict(os.environ, PYTHONPATH=str(REPO / "src"), OMP_NUM_THREADS="1"), capture_output=True, text=True, timeout=300,
     )  # fmt: skip

@@ -35,6 +35,7 @@ from motionsynth.training.trainers import AdversarialTrainer, _finite, _frozen, 
 
 class RolloutTrainer(AdversarialTrainer):
     kind = "rollout"
+    critic_class = SequenceCritic
 
     def __init__(
         self,
@@ -55,7 +56,6 @@ class RolloutTrainer(AdversarialTrainer):
             raise TrainingError(
                 f"the rollout trainer needs sequences of {expected} frames, got {source.prior + source.future}"
             )
-        self._add("critic", SequenceCritic(config.model), t.lr, (t.beta1, t.beta2))
         # the whole rollout as one module: under DDP, one forward covers every chunk
         rolled = Rollout(self.networks["generator"], t.rollout_chunks)
         self.wrapped["rollout"] = (

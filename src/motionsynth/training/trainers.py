@@ -134,6 +134,7 @@ class AdversarialTrainer(Trainer):
     autoregressive generator steps. Each network is updated only in its own step."""
 
     kind = "adversarial"
+    critic_class: type[nn.Module] = Critic
 
     def __init__(
         self,
@@ -150,7 +151,7 @@ class AdversarialTrainer(Trainer):
         t = config.train
         betas = (t.beta1, t.beta2)
         self._add("generator", build_generator(config.model), t.lr, betas)
-        self._add("critic", Critic(config.model), t.lr, betas)
+        self._add("critic", self.critic_class(config.model), t.lr, betas)
         self._add("classifier", ControlClassifier(config.model), t.lr, betas)
         if t.ema:
             self.average = copy.deepcopy(self.networks["generator"]).requires_grad_(False)
