@@ -38,18 +38,11 @@ class RolloutTrainer(AdversarialTrainer):
     critic_class = SequenceCritic
 
     def __init__(
-        self,
-        config: Config,
-        source: PairSource,
-        context: Context,
-        *,
-        bones: Sequence[tuple[int, int]],
-        mean: torch.Tensor,
-        std: torch.Tensor,
-        fields: dict[str, slice],
-        mirror: Sequence[int],
+        self, config: Config, source: PairSource, context: Context, *, mirror: Sequence[int], **networks
     ) -> None:
-        super().__init__(config, source, context, bones=bones, mean=mean, std=std, fields=fields)
+        """``networks``: AdversarialTrainer's keywords (bones, mean, std, fields); ``mirror``: the
+        skeleton's left/right joint map."""
+        super().__init__(config, source, context, **networks)
         t = config.train
         expected = config.model.prior + t.rollout_chunks * config.model.future
         if source.prior + source.future != expected:
@@ -57,9 +50,11 @@ class RolloutTrainer(AdversarialTrainer):
                 f"the rollout trainer needs sequences of {expected} frames, got {source.prior + source.future}"
             )
         # the whole rollout as one module: under DDP, one forward covers every chunk
-        rolled = Rollout(self.networks["generator"], t.rollout_chunks)
+        self.rollout = Rollout(self.networks["generator"], t.rollout_chunks)  # unwrapped: no-grad rollouts
         self.wrapped["rollout"] = (
-            DistributedDataParallel(rolled, device_ids=self._device_ids()) if context.distributed else rolled
+            DistributedDataParallel(self.rollout, device_ids=self._device_ids())
+            if context.distributed
+            else self.rollout
         )
         self.mirror_order = torch.as_tensor(list(mirror), device=context.device)
         self.replay_seeds: torch.Tensor | None = None  # (R, P, C) the ends of earlier rollouts
@@ -114,9 +109,7 @@ class RolloutTrainer(AdversarialTrainer):
         prior, future, real_control = self._real()
         seeds, control = self._seeds(prior, real_control)
         with torch.no_grad():
-            fake = self._rollout(
-                self.wrapped["rollout"].module if self.context.distributed else self.wrapped["rollout"], seeds, control
-            )
+            fake = self._rollout(self.rollout, seeds, control)
         real, generated = torch.cat([prior, future], 1), torch.cat([seeds, fake], 1)
         # one pass over real and generated sequences (one forward per backward under DDP)
         scores = self.wrapped["critic"](torch.cat([real, generated]), torch.cat([real_control, control]))
