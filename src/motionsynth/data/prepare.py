@@ -270,3 +270,17 @@ def subset(data: PreparedData, keep: np.ndarray, test: np.ndarray | None = None,
         skeleton=data.skeleton,
         manifest=manifest,
     )
+
+
+def cap_per_group(data: PreparedData, per_group: int | None) -> np.ndarray:
+    """At most ``per_group`` evenly spaced windows of each (subject, action, affect)."""
+    if per_group is None:
+        return np.arange(len(data.windows))
+    groups: dict[tuple, list[int]] = {}
+    for i, key in enumerate(zip(data.subjects, data.labels["action"], data.labels["affect"], strict=True)):
+        groups.setdefault(key, []).append(i)
+    keep = []
+    for members in groups.values():
+        pick = np.linspace(0, len(members) - 1, min(per_group, len(members))).round().astype(int)
+        keep.extend(np.asarray(members)[np.unique(pick)].tolist())
+    return np.sort(np.array(keep))

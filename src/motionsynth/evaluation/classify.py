@@ -164,3 +164,15 @@ def fit_one(pool: Pool, train: np.ndarray, config: ClassifierConfig, seed: int =
     model, mean, std = _fit(pool, Task("recogniser", np.asarray(train), np.zeros(0, dtype=np.int64), seed), config)
     model.eval()
     return model, mean, std
+
+
+def class_indices(values: Sequence[str]) -> tuple[list[str], np.ndarray]:
+    """The sorted distinct ``values`` and each value's index among them."""
+    classes = sorted(set(np.asarray(values).tolist()))
+    lookup = {c: i for i, c in enumerate(classes)}
+    return classes, np.array([lookup[v] for v in np.asarray(values).tolist()], dtype=np.int64)
+
+
+def flat_clips(positions: np.ndarray) -> np.ndarray:
+    """(N, T, J, 3) -> (N, T, 3J): the classifiers' input layout."""
+    return positions.reshape(*positions.shape[:2], -1)

@@ -26,7 +26,15 @@ import numpy as np
 from motionsynth.core.atomic import write_bytes_atomic
 from motionsynth.core.errors import ConfigError, DataError
 from motionsynth.core.skeleton import bone_lengths
-from motionsynth.data.prepare import PreparedData, PrepareOptions, load_prepared, prepare, save_prepared, subset
+from motionsynth.data.prepare import (
+    PreparedData,
+    PrepareOptions,
+    cap_per_group,
+    load_prepared,
+    prepare,
+    save_prepared,
+    subset,
+)
 from motionsynth.evaluation import quality
 from motionsynth.evaluation.classify import ClassifierConfig, Pool, Task, train_batched
 from motionsynth.evaluation.metrics import frame_steps
@@ -224,9 +232,9 @@ def _data(stages: Stages, data, source: str) -> Path:
         motions, PrepareOptions(test_fraction=p.test_fraction, seed=0), source=source, progress=stages.progress
     )
     if p.windows_per_group:
-        from motionsynth.workflows.reproduce import _cap
-
-        prepared = subset(prepared, _cap(prepared, p.windows_per_group), prepared.select("test"), source=source)
+        prepared = subset(
+            prepared, cap_per_group(prepared, p.windows_per_group), prepared.select("test"), source=source
+        )
     return save_prepared(prepared, path, overwrite=True)
 
 

@@ -24,9 +24,25 @@ import numpy as np
 
 from motionsynth.core.atomic import write_arrays_atomic, write_bytes_atomic
 from motionsynth.core.errors import ConfigError, DataError
-from motionsynth.data.prepare import PreparedData, PrepareOptions, load_prepared, prepare, save_prepared, subset
+from motionsynth.data.prepare import (
+    PreparedData,
+    PrepareOptions,
+    cap_per_group,
+    load_prepared,
+    prepare,
+    save_prepared,
+    subset,
+)
 from motionsynth.evaluation import metrics
-from motionsynth.evaluation.classify import ClassifierConfig, Pool, Task, fit_one, train_batched
+from motionsynth.evaluation.classify import (
+    ClassifierConfig,
+    Pool,
+    Task,
+    class_indices,
+    fit_one,
+    flat_clips,
+    train_batched,
+)
 from motionsynth.evaluation.protocols import (
     check_leakage,
     f1_per_class,
@@ -269,24 +285,10 @@ def _data(ctx: Context, data: str | Path | None) -> PreparedData:
         if not motions:
             raise DataError(f"--data {data}: no motions could be read from it")
     full = prepare(motions, PrepareOptions(), source=ctx.source, progress=ctx.progress)
-    keep = _cap(full, ctx.preset.windows_per_group)
+    keep = cap_per_group(full, ctx.preset.windows_per_group)
     capped = subset(full, keep, source=ctx.source)
     path.parent.mkdir(parents=True, exist_ok=True)
     return load_prepared(save_prepared(capped, path, overwrite=True))
-
-
-def _cap(data: PreparedData, per_group: int | None) -> np.ndarray:
-    """At most ``per_group`` evenly spaced windows of each (subject, action, affect)."""
-    if per_group is None:
-        return np.arange(len(data.windows))
-    groups: dict[tuple, list[int]] = {}
-    for i, key in enumerate(zip(data.subjects, data.labels["action"], data.labels["affect"], strict=True)):
-        groups.setdefault(key, []).append(i)
-    keep = []
-    for members in groups.values():
-        pick = np.linspace(0, len(members) - 1, min(per_group, len(members))).round().astype(int)
-        keep.extend(np.asarray(members)[np.unique(pick)].tolist())
-    return np.sort(np.array(keep))
 
 
 def _describe_data(ctx: Context, data: PreparedData) -> dict:
@@ -359,17 +361,6 @@ def _synthesise(folder: Path, run: Path, data: PreparedData) -> np.ndarray:
 # --- stage 3: classifiers ------------------------------------------------------------------
 
 
-def _classes(data: PreparedData, label: str) -> tuple[list[str], np.ndarray]:
-    """The sorted values of ``label`` and each window's index among them."""
-    classes = sorted(set(data.labels[label].tolist()))
-    return classes, np.array([classes.index(v) for v in data.labels[label]])
-
-
-def _flat(positions: np.ndarray) -> np.ndarray:
-    """(N, T, J, 3) -> (N, T, 3J): the classifiers' input layout."""
-    return positions.reshape(*positions.shape[:2], -1)
-
-
 def set_name(key: str | None, mix: str, fraction: float) -> str:
     """E.g. "real", "real+attention", "attention only", "real@10%"."""
     base = "real" if key is None else (f"real+{key}" if mix == "real+" else f"{key} only")
@@ -381,15 +372,15 @@ def _classify(ctx: Context, protocol: str, folds, data: PreparedData, synthetic:
     if path.is_file():
         return json.loads(path.read_text())
     p = ctx.preset
-    classes, y = _classes(data, ctx.label)
+    classes, y = class_indices(data.labels[ctx.label])
     n = len(data.windows)
     prior = data.windows.shape[1] - synthetic[protocol, keys[0], 0].shape[1]
-    clips = [_flat(data.windows[:, prior:])]
+    clips = [flat_clips(data.windows[:, prior:])]
     offset = {}
     for key in keys:
         for j in range(max(f.generator for f in folds) + 1):
             offset[key, j] = n * len(clips)
-            clips.append(_flat(synthetic[protocol, key, j]))
+            clips.append(flat_clips(synthetic[protocol, key, j]))
     pool = Pool(np.concatenate(clips), np.tile(y, len(clips)), classes)
     del clips
     fractions = (1.0, *p.scarcity) if protocol == "loso" else (1.0,)
@@ -500,8 +491,8 @@ def evaluate_generator(
         "energy_generated_m_per_s": metrics.motion_energy(generated, fps_all).tolist(),
         "energy_truth_m_per_s": metrics.motion_energy(truth, fps_all).tolist(),
     }
-    classes, y = _classes(data, label)
-    flat = _flat(data.windows[:, prior:])
+    classes, y = class_indices(data.labels[label])
+    flat = flat_clips(data.windows[:, prior:])
     pool = Pool(flat[train], y[train], classes)
     recogniser, mean, std = fit_one(pool, np.arange(len(train)), classifier, seed=0)
 
@@ -511,7 +502,7 @@ def evaluate_generator(
     def sample(rep: int):
         again = rep > 0 and stochastic
         clips = generate_for_windows(synthesizer, data, test, seed=1 + rep * 100003) if again else generated
-        return _flat(clips), y[test]
+        return flat_clips(clips), y[test]
 
     standard = standard_metrics(recogniser, mean, std, flat[test], y[test], sample, repetitions, cache)
     horizons = {
