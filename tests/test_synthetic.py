@@ -12,8 +12,15 @@ from motionsynth import BML15, ConfigError
 from motionsynth.data.gait import measure_gait
 from motionsynth.data.library import read_library
 from motionsynth.data.prepare import PrepareOptions, segment_all
-from motionsynth.data.synthetic import SyntheticSpec, load_synthetic, parse_spec, write_synthetic_tree
-from motionsynth.data.synthetic.actions import AFFECTS, arm_action, walk
+from motionsynth.data.synthetic import (
+    SyntheticSpec,
+    actions,
+    load_synthetic,
+    parse_spec,
+    variants,
+    write_synthetic_tree,
+)
+from motionsynth.data.synthetic.actions import AFFECTS, walk
 from motionsynth.data.synthetic.body import _REAL_IDS, body_positions, make_subjects, place_in_world
 from motionsynth.data.synthetic.calibration import calibration_table
 from motionsynth.formats.ptd import format_ptd
@@ -50,15 +57,18 @@ def test_subjects_are_adults_with_unique_invented_ids():
     assert {s.handedness for s in subjects} <= {"l", "r"}
 
 
+@pytest.mark.parametrize("difficulty", ["hard", "easy"])
 @pytest.mark.parametrize("action", ["walk", "knock", "lift", "throw"])
-def test_bones_are_exactly_constant_before_noise_and_differ_between_subjects(action):
+def test_bones_are_exactly_constant_before_noise_and_differ_between_subjects(action, difficulty):
     rng = np.random.default_rng(0)
     thighs = []
-    for subject in make_subjects(3, 0):
+    for subject in make_subjects(3, 0, difficulty):
         if action == "walk":
             pose, heading = walk(subject, AFFECTS["happy"], rng, 10.0, 60.0)
+        elif difficulty == "hard":
+            pose, heading, _ = variants.arm_action(action, subject, AFFECTS["angry"], rng, 60.0)
         else:
-            pose, heading = arm_action(action, subject, AFFECTS["angry"], rng, 60.0)
+            pose, heading = actions.arm_action(action, subject, AFFECTS["angry"], rng, 60.0)
         p = place_in_world(subject, body_positions(subject, pose), heading, np.zeros(2))
         lengths = np.stack([np.linalg.norm(p[:, a] - p[:, b], axis=-1) for a, b in BML15.bones], axis=1)
         assert (lengths.max(0) - lengths.min(0)).max() < 1e-3  # < 1 mm within the subject
@@ -70,8 +80,8 @@ def test_realism_details():
     m = recording("knock", "neutral", 2)
     assert m.source == "synthetic" and m.metadata["synthetic"] and m.fps == 60.0
     drift = lambda a, b: np.linalg.norm(m.positions[b] - m.positions[a], axis=-1).max()  # noqa: E731
-    assert drift(0, 30) < 0.02 and drift(-31, -1) < 0.02  # starts and ends at rest
-    wrist = "right_wrist" if m.metadata["handedness"] == "r" else "left_wrist"
+    assert drift(0, 15) < 0.02 and drift(-16, -1) < 0.02  # starts and ends at rest (at least 0.3 s)
+    wrist = "right_wrist" if m.metadata["variant"]["hand"] == "r" else "left_wrist"
     assert np.ptp(m.positions[:, BML15.index(wrist), 2]) > 0.4  # the knocking arm rises
     walks = [recording("walk", f, s) for s in range(4) for f in AFFECTS]
     gaps = [w.gaps for w in walks if w.gaps is not None]
@@ -92,12 +102,23 @@ def test_walking_speed_ranks_sad_neutral_happy_angry(library):
     assert median["sad"] < median["neutral"] < min(median["happy"], median["angry"]), median
 
 
+# measured 2026-12-15 on the default library (docs/synthetic.md): action 0.949, affect 0.494 (the
+# first, easy library: 0.9999 and 0.752, outside the band)
+BAND = {"action": (0.92, 0.975), "affect": (0.42, 0.58)}
+
+
 def window_features(p):
     x = p.positions.reshape(len(p.positions), -1).astype(np.float64)
     return np.concatenate([x.mean(0), x.std(0), np.abs(np.diff(x, axis=0)).mean(0) * p.fps, [p.duration]])
 
 
-def test_action_easy_affect_subtle_identity_recoverable(pieces):
+def test_recognition_proxy_lands_in_its_measured_band(pieces):
+    """A cheap proxy of ``data calibrate --recognition`` (docs/synthetic.md): logistic regression
+    on per-window summary features, leave-one-subject-out, on every third window of the default
+    library. Its action accuracy sits in a band below the first (easy) library's 99.99 %, as the
+    CNN's per-class F1 sits near the paper's; affect stays well above chance and far from perfect;
+    identity stays recoverable, as in real marker data."""
+    pieces = pieces[::3]
     features = np.stack([window_features(p) for p in pieces])
     subjects = np.array([p.subject for p in pieces])
     classifier = make_pipeline(StandardScaler(), LogisticRegression(max_iter=2000, C=0.1))
@@ -116,9 +137,43 @@ def test_action_easy_affect_subtle_identity_recoverable(pieces):
         classifier.fit(features[train], subjects[train])
         accuracy["identity"] = float((classifier.predict(features[test]) == subjects[test]).mean())
     print("synthetic library, logistic regression:", accuracy)
-    assert accuracy["action"] >= 0.95
-    assert 0.40 <= accuracy["affect"] <= 0.90
+    assert BAND["action"][0] <= accuracy["action"] <= BAND["action"][1], accuracy
+    assert BAND["affect"][0] <= accuracy["affect"] <= BAND["affect"][1], accuracy
     assert accuracy["identity"] >= 5 / 30
+
+
+def test_every_action_is_done_in_several_ways(library):
+    """The default library's variants (docs/synthetic.md): who does what, and how."""
+    ways: dict = {}
+    for m in library:
+        if m.labels["action"] != "walk":
+            v = m.metadata["variant"]
+            ways.setdefault(m.labels["action"], []).append((v["kind"], v["hand"]))
+    kinds = {a: {k for k, _ in w} for a, w in ways.items()}
+    assert kinds["throw"] == {"overarm", "sidearm", "underarm"}
+    assert kinds["lift"] == {"from floor", "from chair", "from table"}
+    assert kinds["knock"] == {"1 burst", "2 bursts", "3 bursts"}
+    lifts = [h for _, h in ways["lift"]]
+    assert 0.3 < lifts.count("both") / len(lifts) < 0.9  # one hand or both
+    dominant = {m.subject: m.metadata["handedness"] for m in library}
+    knocks = [(m.subject, m.metadata["variant"]["hand"]) for m in library if m.labels["action"] == "knock"]
+    off_hand = np.mean([hand != dominant[s] for s, hand in knocks])
+    assert 0.2 < off_hand < 0.5  # either hand knocks, the dominant one more often
+    assert 0.02 < np.mean([h == "l" for h in dominant.values()]) < 0.3  # some left-handers
+    intensity = [m.metadata["variant"]["affect_intensity"] for m in library if m.labels["affect"] != "neutral"]
+    assert np.percentile(intensity, 10) < 0.4 and np.percentile(intensity, 90) > 0.9  # affect overlaps
+
+
+def test_easy_library_is_the_first_library():
+    """difficulty=easy regenerates the first library: one way per action, no idling."""
+    spec = SyntheticSpec(subjects=2, repetitions=1, walks=1, walk_seconds=8.0, difficulty="easy")
+    motion = next(
+        m for m in load_synthetic(spec, cache=False, progress=False, workers=1) if m.labels["action"] == "lift"
+    )
+    assert motion.metadata["difficulty"] == "easy" and "variant" not in motion.metadata
+    subject = make_subjects(2, 0, "easy")[0]
+    assert subject.fidget == 0.0 and subject.habits == {} and subject.expressiveness == 1.0
+    assert make_subjects(2, 0, "hard")[0].id == subject.id  # the same people, with more style
 
 
 def test_calibration_against_the_real_walk(real_ptd):
@@ -161,6 +216,9 @@ def test_spec_spelling_and_errors(tmp_path, monkeypatch):
         parse_spec("actions=jump")
     with pytest.raises(ConfigError, match="must be a number"):
         parse_spec("seed=x")
+    assert parse_spec("difficulty=easy").difficulty == "easy" and SyntheticSpec().difficulty == "hard"
+    with pytest.raises(ConfigError, match="unknown synthetic difficulty 'medium'; valid: hard, easy"):
+        parse_spec("difficulty=medium")
     monkeypatch.setenv("MOTIONSYNTH_CACHE", str(tmp_path))
     first = motionsynth.load_many("synthetic:subjects=1,repetitions=1,walks=1,walk_seconds=6")
     assert len(list(tmp_path.glob("synthetic-*.npz"))) == 1

@@ -185,11 +185,16 @@ def arm_action(
 
 def _time_warp(pose: dict, rng: np.random.Generator) -> dict:
     """A smooth monotonic warp of time, so no two repetitions share one timing."""
+    return warp_with_times(pose, rng)[0]
+
+
+def warp_with_times(pose: dict, rng: np.random.Generator) -> tuple[dict, np.ndarray]:
+    """:func:`_time_warp`, and for each output frame the input frame it shows."""
     frames = len(next(iter(pose.values())))
     u = np.arange(frames) / max(frames - 1, 1)
     warped = (u + rng.uniform(-0.12, 0.12) * np.sin(np.pi * u) * np.sin(np.pi * u * rng.uniform(1, 2))) * (frames - 1)
     warped = np.maximum.accumulate(np.clip(warped, 0, frames - 1))
-    return {n: np.interp(warped, np.arange(frames), v) for n, v in pose.items()}
+    return {n: np.interp(warped, np.arange(frames), v) for n, v in pose.items()}, warped
 
 
 def _knock_keys(rest, d, o, sign, affect, rng) -> list[Key]:

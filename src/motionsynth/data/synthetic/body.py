@@ -7,7 +7,7 @@ forward, Y left, Z up (docs/conventions.md); the root's path and heading are app
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -50,6 +50,12 @@ class Subject:
     knee_bend: float  # extra stance knee flexion, radians
     speed_style: float  # arm-action tempo multiplier
     handedness: str  # "r" or "l": the arm that knocks and throws
+    # the default ("hard") library's extra style (docs/synthetic.md); these defaults are the easy library's
+    expressiveness: float = 1.0  # how strongly affect shows (per-recording intensity is drawn around it)
+    amplitude_style: float = 1.0  # size of arm-action movements
+    sway: float = 0.6  # postural sway while standing, degrees
+    fidget: float = 0.0  # chance that a stretch of standing holds a fidget
+    habits: dict = field(default_factory=dict)  # preferred variants and arm offsets (variants.habits)
 
 
 def subject_ids(count: int, rng: np.random.Generator) -> list[str]:
@@ -62,9 +68,18 @@ def subject_ids(count: int, rng: np.random.Generator) -> list[str]:
     return ids
 
 
-def make_subjects(count: int = 30, seed: int = 0) -> list[Subject]:
-    """``count`` subjects drawn from adult ranges; deterministic for a seed."""
+def habits(rng: np.random.Generator) -> dict:
+    from motionsynth.data.synthetic.variants import habits as draw
+
+    return draw(rng)
+
+
+def make_subjects(count: int = 30, seed: int = 0, difficulty: str = "hard") -> list[Subject]:
+    """``count`` subjects drawn from adult ranges; deterministic for a seed. The hard library's
+    subjects are the easy library's with more personal style (stoop, expressiveness, movement
+    size, sway, fidgeting), drawn from a stream of their own."""
     rng = np.random.default_rng([seed, 1])
+    extra = np.random.default_rng([seed, 2])
     subjects = []
     for sid in subject_ids(count, rng):
         stature = float(np.clip(rng.normal(STATURE_MEAN, STATURE_SD), *STATURE_RANGE))
@@ -90,6 +105,17 @@ def make_subjects(count: int = 30, seed: int = 0) -> list[Subject]:
                 handedness="l" if rng.random() < 0.1 else "r",
             )
         )
+        style = {
+            "lean": subjects[-1].lean + float(np.radians(abs(extra.normal(0.0, 4.0)))),  # stoop
+            "speed_style": float(np.clip(extra.normal(1.0, 0.15), 0.7, 1.4)),
+            "expressiveness": float(np.clip(extra.normal(1.0, 0.35), 0.25, 1.8)),
+            "amplitude_style": float(np.clip(extra.normal(1.0, 0.12), 0.75, 1.3)),
+            "sway": float(extra.uniform(0.4, 1.4)),
+            "fidget": float(extra.uniform(0.15, 0.6)),
+            "habits": habits(extra),
+        }
+        if difficulty == "hard":
+            subjects[-1] = replace(subjects[-1], **style)
     return subjects
 
 

@@ -9,6 +9,7 @@ memory and any one of them can be regenerated alone.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import multiprocessing
@@ -27,6 +28,7 @@ from motionsynth.core.errors import ConfigError
 from motionsynth.core.gaps import fill_gaps
 from motionsynth.core.motion import Motion
 from motionsynth.core.skeleton import BML15
+from motionsynth.data.synthetic import variants
 from motionsynth.data.synthetic.actions import AFFECTS, arm_action, walk
 from motionsynth.data.synthetic.body import Subject, body_positions, make_subjects, place_in_world
 from motionsynth.formats.npz import read_npz, write_npz
@@ -37,6 +39,7 @@ ACTIONS = ("walk", "knock", "lift", "throw")
 MARKER_FILE = "synthetic.json"
 NOISE_M = 0.002  # marker noise, standard deviation per coordinate
 DROPOUT_CHANCE = 0.35  # chance that a recording has dropped markers
+DIFFICULTIES = ("hard", "easy")
 
 
 @dataclass(frozen=True)
@@ -50,8 +53,11 @@ class SyntheticSpec:
     walk_seconds: float = 22.0
     actions: tuple[str, ...] = ACTIONS
     affects: tuple[str, ...] = tuple(AFFECTS)
+    difficulty: str = "hard"  # "easy": the first library (one way per action, no idling)
 
     def __post_init__(self) -> None:
+        if self.difficulty not in DIFFICULTIES:
+            raise ConfigError(f"unknown synthetic difficulty {self.difficulty!r}; valid: {', '.join(DIFFICULTIES)}")
         if self.subjects < 1 or self.repetitions < 1 or self.walks < 0 or self.walk_seconds < 5:
             raise ConfigError(
                 "synthetic library needs subjects >= 1, repetitions >= 1, walks >= 0 and walk_seconds >= 5"
@@ -64,10 +70,20 @@ class SyntheticSpec:
                 )
 
     def key(self) -> str:
+        """Hash of the parameters, the package version and the generator's own source code, so a
+        cached library is never reused after the code that made it changes."""
         from motionsynth import __version__
 
-        text = json.dumps({"spec": asdict(self), "version": __version__}, sort_keys=True)
+        text = json.dumps({"spec": asdict(self), "version": __version__, "code": _code_hash()}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@functools.cache
+def _code_hash() -> str:
+    digest = hashlib.sha256()
+    for path in sorted(Path(__file__).parent.glob("*.py")):
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
 
 
 def parse_spec(text: str) -> SyntheticSpec:
@@ -86,6 +102,8 @@ def parse_spec(text: str) -> SyntheticSpec:
                 values[name] = tuple(v for v in raw.split("+") if v)
             elif name == "walk_seconds":
                 values[name] = float(raw)
+            elif name == "difficulty":
+                values[name] = raw
             else:
                 values[name] = int(raw)
         except ValueError:
@@ -95,7 +113,7 @@ def parse_spec(text: str) -> SyntheticSpec:
 
 def recordings(spec: SyntheticSpec, only_subject: int | None = None) -> Iterator[tuple[int, Subject, str, str, int]]:
     """(subject index, subject, action, affect, repetition) for every recording, in file order."""
-    for s, subject in enumerate(make_subjects(spec.subjects, spec.seed)):
+    for s, subject in enumerate(make_subjects(spec.subjects, spec.seed, spec.difficulty)):
         if only_subject is not None and s != only_subject:
             continue
         for action in spec.actions:
@@ -115,10 +133,19 @@ def make_recording(
     """One recording as the library would hold it: 60 Hz, noisy markers, filled gaps."""
     rng = np.random.default_rng([spec.seed, index, ACTIONS.index(action), tuple(AFFECTS).index(affect), repetition])
     style = AFFECTS[affect]
+    hard = spec.difficulty == "hard"
     if action == "walk":
-        pose, heading = walk(subject, style, rng, rng.uniform(0.9, 1.1) * spec.walk_seconds, FPS)
+        seconds = rng.uniform(0.9, 1.1) * spec.walk_seconds
+        if hard:
+            intensity = variants.affect_intensity(subject, rng)
+            style = variants.intensity(style, intensity)
+        pose, heading = walk(subject, style, rng, seconds, FPS)
+        variant = {"affect_intensity": round(intensity, 3)} if hard else {}
+    elif hard:
+        pose, heading, variant = variants.arm_action(action, subject, style, rng, FPS)
     else:
         pose, heading = arm_action(action, subject, style, rng, FPS)
+        variant = {}
     world = place_in_world(subject, body_positions(subject, pose), heading, rng.uniform(-1.5, 1.5, size=2))
     noise = uniform_filter1d(rng.normal(0.0, NOISE_M * np.sqrt(3.0), world.shape), size=3, axis=0)
     positions = world + noise
@@ -139,6 +166,8 @@ def make_recording(
             "spec": spec.key(),
             "handedness": subject.handedness,
             "stature": round(subject.stature, 4),
+            "difficulty": spec.difficulty,
+            **({"variant": variant} if variant else {}),
         },
     )
 
