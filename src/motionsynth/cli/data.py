@@ -81,10 +81,19 @@ def register(commands: argparse._SubParsersAction) -> None:
 
     cal = sub.add_parser(
         "calibrate",
-        help="compare synthetic neutral walking with a real walking file",
-        description="Run the same gait measurements on real walking recordings and on the synthetic library's neutral walks, and print them side by side.",
+        help="compare synthetic neutral walking with a real walking file, or measure how hard a library is to recognise",
+        description="Run the same gait measurements on real walking recordings and on the synthetic library's neutral walks, and print them side by side. With --recognition, train the paper's CNN under leave-one-subject-out on a library (default: the built-in synthetic:subjects=30,seed=0) at 100 %%, 20 %% and 10 %% of the training data and print per-class F1 beside the paper's real-only row, and the affect accuracy.",
     )
-    cal.add_argument("real", nargs="+", help="real walking files (e.g. ../shared/data/real/bml/ale_walk_nu_1_fin.ptd)")
+    cal.add_argument(
+        "real",
+        nargs="*",
+        help="real walking files (e.g. ../shared/data/real/bml/ale_walk_nu_1_fin.ptd); with --recognition: one library (a synthetic: spec or a folder)",
+    )
+    cal.add_argument(
+        "--recognition",
+        action="store_true",
+        help="measure LOSO recognition difficulty (about 10 minutes on 2 cores for the default library)",
+    )
     cal.add_argument("--subjects", type=int, default=30, help="synthetic subjects to measure (default 30)")
     cal.add_argument("--seed", type=int, default=0, help="library seed (default 0)")
     cal.add_argument("--json", action="store_true", help="print the table as JSON")
@@ -187,6 +196,10 @@ def run_synth(args: argparse.Namespace) -> int:
 
 
 def run_calibrate(args: argparse.Namespace) -> int:
+    if args.recognition:
+        return _calibrate_recognition(args)
+    if not args.real:
+        raise MotionsynthError("data calibrate needs real walking files (or --recognition [SPEC])")
     from motionsynth.data.synthetic import SyntheticSpec
     from motionsynth.data.synthetic.calibration import calibration_table, format_table
 
@@ -204,4 +217,16 @@ def run_calibrate(args: argparse.Namespace) -> int:
     if missing:
         print(f"real values outside the synthetic range: {', '.join(missing)}")
         return 1
+    return 0
+
+
+def _calibrate_recognition(args: argparse.Namespace) -> int:
+    from motionsynth.workflows.difficulty import format_difficulty, recognition_difficulty
+
+    if len(args.real) > 1:
+        raise MotionsynthError(f"--recognition takes one library, got {len(args.real)}: {' '.join(args.real)}")
+    source = args.real[0] if args.real else f"synthetic:subjects={args.subjects},seed={args.seed}"
+    motions, _, _ = _scan(source)
+    result = recognition_difficulty(motions, source)
+    print(json.dumps(result, indent=2) if args.json else format_difficulty(result))
     return 0
