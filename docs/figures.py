@@ -17,15 +17,40 @@ from motionsynth.viz.render import pose_strip
 HERE = Path(__file__).resolve().parent
 
 
+WANTED = [  # (action, variant kind) rows of the picture, in order
+    ("knock", "1 burst"), ("knock", "3 bursts"), ("lift", "from floor"), ("lift", "from table"),
+    ("throw", "overarm"), ("throw", "sidearm"), ("throw", "underarm"),
+]  # fmt: skip
+
+
+def _variants(spec: SyntheticSpec) -> list:
+    """The first neutral or happy recording of each wanted variant, searching subject by subject."""
+    found: dict = {}
+    for s in range(spec.subjects):
+        for item in recordings(spec, s):
+            if item[2] == "walk" or item[3] not in ("neutral", "happy"):
+                continue
+            motion = make_recording(spec, *item)
+            key = (item[2], motion.metadata["variant"]["kind"])
+            if key in WANTED and key not in found:
+                found[key] = motion
+        if len(found) == len(WANTED):
+            break
+    return [found[k] for k in WANTED if k in found]
+
+
+def _action_span(motion):
+    """The labelled movement of an arm-action recording, 0.3 s either side (idle time cut)."""
+    start, end = motion.metadata["variant"]["action_s"]
+    a, b = int(max(0.0, start - 0.3) * motion.fps), int(min(motion.duration, end + 0.3) * motion.fps)
+    return motion.with_positions(motion.positions[a:b])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--real", type=Path, default=HERE.parents[1] / "shared" / "data" / "real")
     args = parser.parse_args()
     spec = SyntheticSpec()
-    chosen = {}
-    for item in recordings(spec, 0):
-        if item[3] == "neutral" and item[4] == 1 and item[2] not in chosen:
-            chosen[item[2]] = make_recording(spec, *item)
     rows = []
     real = args.real / "bml" / "ale_walk_nu_1_fin.ptd"
     if real.is_file():
@@ -35,13 +60,16 @@ def main() -> None:
         rows.append(
             (walk.with_positions(walk.positions[300:420]), "REAL: Body Movement Library, ale walk neutral (2 s)")
         )
-    synthetic = chosen["walk"]
+    synthetic = make_recording(spec, *next(i for i in recordings(spec, 0) if i[2] == "walk" and i[3] == "neutral"))
     rows.append(
         (synthetic.with_positions(synthetic.positions[300:420]), f"SYNTHETIC: {synthetic.subject} walk neutral (2 s)")
     )
-    for action in ("knock", "lift", "throw"):
-        m = chosen[action]
-        rows.append((m, f"SYNTHETIC: {m.subject} {action} neutral ({m.duration:.1f} s)"))
+    for m in _variants(spec):
+        v = m.metadata["variant"]
+        hand = {"l": "left hand", "r": "right hand", "both": "both hands"}[v["hand"]]
+        cut = _action_span(m)
+        title = f"SYNTHETIC: {m.subject} {m.labels['action']} {m.labels['affect']}, {v['kind']}, {hand} ({cut.duration:.1f} s of {m.duration:.1f} s)"
+        rows.append((cut, title))
     out = pose_strip(
         [canonicalise(m) for m, _ in rows], HERE / "images" / "library.png", poses=12, titles=[t for _, t in rows]
     )
