@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import atexit
 import os
 from dataclasses import dataclass
 
@@ -65,8 +66,16 @@ def setup(device_name: str = "auto") -> Context:
     if world > 1 and not dist.is_initialized():
         if device.type == "cuda":
             torch.cuda.set_device(device)
-        dist.init_process_group(backend="nccl" if device.type == "cuda" else "gloo")
+        init_group("nccl" if device.type == "cuda" else "gloo")
     return Context(rank=rank, world=world, device=device)
+
+
+def init_group(backend: str) -> None:
+    """Join the torchrun process group, and leave it at exit while the interpreter is still
+    whole: a gloo group left to interpreter finalization can abort the process ("terminate
+    called without an active exception", seen once in about ten two-process test runs)."""
+    dist.init_process_group(backend=backend)
+    atexit.register(teardown)
 
 
 def teardown() -> None:

@@ -56,6 +56,7 @@ from motionsynth.evaluation.standard import standard_metrics
 from motionsynth.generation import Synthesizer
 from motionsynth.training.checkpoint import checkpoints, load_checkpoint
 from motionsynth.training.config import Config
+from motionsynth.training.distributed import init_group
 from motionsynth.training.distributed import world as distributed_world
 from motionsynth.training.run import resume, train
 
@@ -164,7 +165,7 @@ def reproduce(
         import torch.distributed as dist
 
         if not dist.is_initialized():
-            dist.init_process_group(backend="gloo")  # barriers only; each run trains alone
+            init_group("gloo")  # barriers only; each run trains alone
     if ctx.main:
         _check_settings(ctx)
     ctx.barrier()
