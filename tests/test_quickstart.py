@@ -34,7 +34,7 @@ def test_quickstart_end_to_end_with_tiny_networks(tmp_path, capsys):
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="measured 2026-12-15: the 30 s acceleration check fails for knock and lift (0.47x, 0.48x real; "
+    reason="measured 2026-12-15: the 30 s acceleration check fails for knock, lift and throw (0.40-0.44x real; "
     "real windows carry marker noise, docs/improved-model.md); every other check passes",
 )
 def test_quickstart_preset_meets_its_checks(tmp_path):
