@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from motionsynth.cli.main import main
+from motionsynth.core.errors import MotionsynthError
 from motionsynth.formats.ptd import format_ptd
 from tests.helpers import recording
 
@@ -136,3 +137,39 @@ def test_calibrate_command(real_ptd):
     assert all(r["contained"] for r in rows) and np.isclose(
         next(r for r in rows if r["measure"] == "thigh (m)")["real"][0], 0.454, atol=0.005
     )
+
+
+def test_full_disk_is_one_line_naming_the_file_and_leaves_nothing_behind(tmp_path):
+    """A real write failure: the kernel refuses to let the process write files over 200 kB
+    (RLIMIT_FSIZE; Python ignores SIGXFSZ, so the write fails with EFBIG as on a full disk)."""
+    import resource
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (200_000, 200_000))
+
+    env = dict(
+        os.environ,
+        PYTHONPATH=str(Path(__file__).resolve().parents[1] / "src"),
+        MOTIONSYNTH_CACHE=str(tmp_path / "cache"),
+    )
+    out = tmp_path / "prepared"
+    result = subprocess.run(
+        [sys.executable, "-m", "motionsynth", "data", "prepare", SMALL_SPEC, "--out", str(out)],
+        capture_output=True, text=True, env=env, timeout=300, preexec_fn=limit,
+    )  # fmt: skip
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert lines[-1].startswith("motionsynth: error: could not write ") and "File too large" in lines[-1], lines
+    assert "MB free on that disk" in lines[-1] and "Traceback" not in result.stderr
+    assert not out.exists() and not [p for p in tmp_path.rglob("*") if ".tmp" in p.name]
+
+
+def test_debug_shows_the_traceback_and_unexpected_errors_get_a_hint(capsys):
+    from motionsynth.cli.main import _report
+
+    assert main(["data", "info", "/no/such/folder"]) == 2
+    with pytest.raises(MotionsynthError):
+        main(["data", "info", "/no/such/folder", "--debug"])
+    assert _report(RuntimeError("boom")) == 1
+    err = capsys.readouterr().err
+    assert "motionsynth: unexpected error: RuntimeError: boom (rerun with --debug" in err

@@ -104,8 +104,11 @@ def test_evaluate_one_run(smoke, tmp_path, capsys):
 
 
 def test_bad_input_is_one_line(tmp_path, capsys):
-    assert main(["reproduce", "--preset", "huge", "--out", str(tmp_path / "r")]) == 2
-    assert "unknown preset 'huge'; valid: smoke, fast, paper" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as stopped:  # argparse: the choices are listed in --help too
+        main(["reproduce", "--preset", "huge", "--out", str(tmp_path / "r")])
+    assert stopped.value.code == 2
+    err = capsys.readouterr().err
+    assert "invalid choice: 'huge'" in err and "smoke" in err and "paper" in err
     assert main(["reproduce", "--out", str(tmp_path / "no" / "such" / "r")]) == 2
     assert "does not exist" in capsys.readouterr().err
     assert main(["reproduce", "--data", str(tmp_path / "nothing"), "--out", str(tmp_path / "r")]) == 2

@@ -1,16 +1,20 @@
 """``motionsynth``: the command-line entry point.
 
-Errors a user can fix (:class:`MotionsynthError`) print one line and exit 2; nothing prints a
-traceback unless ``MOTIONSYNTH_DEBUG=1`` is set.
+Errors a user can fix (:class:`MotionsynthError`, a full disk or a folder that cannot be written)
+print one line and exit 2; an unexpected error prints one line naming it, with a hint, and exits
+1. Nothing prints a traceback unless ``--debug`` is given (anywhere on the command line) or
+``MOTIONSYNTH_DEBUG=1`` is set.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import os
 import sys
 import warnings
 from collections.abc import Sequence
+from pathlib import Path
 
 from motionsynth import __version__
 from motionsynth.cli import compare as compare_commands
@@ -22,8 +26,10 @@ from motionsynth.cli import render as render_commands
 from motionsynth.cli import reproduce as reproduce_commands
 from motionsynth.cli import train as train_commands
 from motionsynth.cli import view as view_commands
+from motionsynth.core.atomic import storage_error
 from motionsynth.core.errors import MotionsynthError
 
+EXIT_BUG = 1
 EXIT_USER_ERROR = 2
 EXIT_INTERRUPTED = 130
 
@@ -34,6 +40,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Controllable human motion synthesis (Attention WGAN-GP) and its evaluation.",
     )
     parser.add_argument("--version", action="version", version=f"motionsynth {__version__}")
+    parser.add_argument(
+        "--debug", action="store_true", help="show the full traceback of any error (anywhere on the line)"
+    )
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     data_commands.register(commands)
     train_commands.register(commands)
@@ -52,19 +61,38 @@ def _warning_line(message, category, filename, lineno, file=None, line=None) -> 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv or os.environ.get("MOTIONSYNTH_DEBUG") == "1"
+    args = build_parser().parse_args([a for a in argv if a != "--debug"])
     warnings.showwarning = _warning_line
     try:
         return int(args.handler(args) or 0)
-    except MotionsynthError as error:
-        if os.environ.get("MOTIONSYNTH_DEBUG") == "1":
-            raise
-        print(f"motionsynth: error: {error}", file=sys.stderr)
-        return EXIT_USER_ERROR
     except KeyboardInterrupt:
         print("motionsynth: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except Exception as error:
+        if debug:
+            raise
+        return _report(error)
+
+
+def _report(error: Exception) -> int:
+    """One line on stderr for ``error``, and the exit status it deserves."""
+    if isinstance(error, OSError):
+        converted = storage_error(Path(error.filename or "a file"), error)
+        if converted is not None:
+            error = converted
+        elif error.errno in (errno.EACCES, errno.EPERM):
+            error = MotionsynthError(f"cannot write or read {error.filename or 'a file'}: {error.strerror}")
+    if isinstance(error, MotionsynthError):
+        print(f"motionsynth: error: {error}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    print(
+        f"motionsynth: unexpected error: {type(error).__name__}: {error} (rerun with --debug for the traceback, "
+        "and please report it)",
+        file=sys.stderr,
+    )
+    return EXIT_BUG
 
 
 def entry_point() -> None:

@@ -19,12 +19,18 @@ def register(commands: argparse._SubParsersAction) -> None:
         "DIR/report.md, DIR/report.html, DIR/results.json. Resumable: run the same command again to continue.",
     )
     parser.add_argument("--out", type=Path, required=True, help="folder for everything")
-    parser.add_argument("--preset", default="fast", help="smoke (minutes), fast (under an hour on 2 cores), paper")
+    parser.add_argument(
+        "--preset", default="fast", choices=("smoke", "fast", "paper"),
+        help="smoke (minutes), fast (about an hour on 2 cores), paper",
+    )  # fmt: skip
     parser.add_argument(
         "--data", type=Path, help="a Body Movement Library folder (default: the built-in synthetic one)"
     )
     parser.add_argument(
-        "--label", default="action", help="what the classifiers recognise: action (the paper) or affect"
+        "--label",
+        default="action",
+        choices=("action", "affect"),
+        help="what the classifiers recognise: action (the paper) or affect",
     )
     parser.add_argument("--strict", action="store_true", help="one generator per test fold instead of K = 5 groups")
     parser.set_defaults(handler=run_reproduce)

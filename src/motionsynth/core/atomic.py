@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import errno
 import io
 import os
 import shutil
@@ -10,7 +11,33 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from motionsynth.core.errors import MotionsynthError
+from motionsynth.core.errors import MotionsynthError, StorageError
+
+# errors that mean "the disk cannot take this file", worth one clear sentence
+STORAGE_ERRNOS = {errno.ENOSPC, errno.EFBIG, errno.EROFS, getattr(errno, "EDQUOT", errno.ENOSPC)}
+
+
+def storage_error(path: Path, error: OSError) -> StorageError | None:
+    """A one-sentence :class:`StorageError` for a write to ``path`` that failed for lack of
+    space (or a size limit, or a read-only disk); None for any other OSError."""
+    if error.errno not in STORAGE_ERRNOS:
+        return None
+    try:
+        free = f"; {shutil.disk_usage(Path(path).parent).free / 1e6:.1f} MB free on that disk"
+    except OSError:
+        free = ""
+    return StorageError(f"could not write {path}: {error.strerror or error}{free}")
+
+
+@contextlib.contextmanager
+def _storage_errors(path: Path) -> Iterator[None]:
+    try:
+        yield
+    except OSError as error:
+        converted = storage_error(path, error)
+        if converted is None:
+            raise
+        raise converted from error
 
 
 def check_parent(path: Path) -> None:
@@ -26,9 +53,10 @@ def write_bytes_atomic(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file in the same folder, then rename."""
     path = Path(path)
     check_parent(path)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    with _storage_errors(path):
+        handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(handle, "wb") as stream:
+        with _storage_errors(path), os.fdopen(handle, "wb") as stream:
             stream.write(data)
             stream.flush()
             os.fsync(stream.fileno())
@@ -55,7 +83,8 @@ def atomic_path(path: Path) -> Iterator[Path]:
     check_parent(path)
     temporary = path.parent / f".{path.name}.{os.getpid()}.tmp{path.suffix}"
     try:
-        yield temporary
+        with _storage_errors(path):
+            yield temporary
         os.replace(temporary, path)
     finally:
         with contextlib.suppress(FileNotFoundError):
@@ -69,9 +98,11 @@ def atomic_directory(path: Path, *, overwrite: bool = False) -> Iterator[Path]:
     check_parent(path)
     if path.exists() and not overwrite:
         raise MotionsynthError(f"{path} already exists; choose another output or remove it")
-    temporary = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"))
+    with _storage_errors(path):
+        temporary = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"))
     try:
-        yield temporary
+        with _storage_errors(path):
+            yield temporary
         if path.exists():
             shutil.rmtree(path)
         os.replace(temporary, path)

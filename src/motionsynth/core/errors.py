@@ -29,6 +29,10 @@ class LabelError(MotionsynthError):
     """A label value or label field that the data or the run does not know."""
 
 
+class StorageError(MotionsynthError):
+    """A file could not be written: the disk is full, the file too large, or the disk read-only."""
+
+
 class ConfigError(MotionsynthError):
     """A configuration key or value that is unknown or has the wrong type."""
 
