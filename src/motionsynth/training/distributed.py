@@ -79,7 +79,13 @@ def init_group(backend: str) -> None:
 
 
 def teardown() -> None:
+    """Leave the process group: wait for every rank first, so that no rank tears its connections
+    down while another still uses them, then destroy it."""
     if dist.is_initialized():
+        try:
+            dist.barrier()
+        except RuntimeError:  # another rank is gone already (it failed): leave anyway
+            pass
         dist.destroy_process_group()
 
 
