@@ -92,7 +92,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     cal.add_argument(
         "--recognition",
         action="store_true",
-        help="measure LOSO recognition difficulty (about 10 minutes on 2 cores for the default library)",
+        help="measure LOSO recognition difficulty (about 2 minutes on 2 cores for the default library)",
     )
     cal.add_argument("--subjects", type=int, default=30, help="synthetic subjects to measure (default 30)")
     cal.add_argument("--seed", type=int, default=0, help="library seed (default 0)")

@@ -23,6 +23,7 @@ from motionsynth.data.prepare import PrepareOptions, cap_per_group, prepare
 from motionsynth.data.splits import leave_one_subject_out
 from motionsynth.evaluation.classify import ClassifierConfig, Pool, Task, class_indices, flat_clips, train_batched
 from motionsynth.evaluation.protocols import f1_per_class, scarce
+from motionsynth.models.config import ModelConfig
 
 # Table I of the paper, LOSO, real-only row: mean and standard deviation over subjects.
 PAPER_REAL_LOSO = {"knock": 92.0, "lift": 83.0, "throw": 81.0, "walk": 99.0}
@@ -30,8 +31,6 @@ PAPER_REAL_LOSO_STD = {"knock": 7.0, "lift": 14.0, "throw": 11.0, "walk": 3.0}
 FRACTIONS = (1.0, 0.2, 0.1)
 # What the default built-in library should measure (docs/synthetic.md, "How hard it is").
 TARGETS = {"per_class_within": 8.0, "macro_at_10_max": 75.0, "affect_accuracy": (35.0, 60.0)}
-PRIOR = 25  # the generators' seed frames; classifiers see the rest of each window
-PER_GROUP = 10  # windows per (subject, action, affect), as reproduce --preset fast
 
 
 def recognition_difficulty(
@@ -40,7 +39,9 @@ def recognition_difficulty(
     """LOSO recognition of ``motions`` (see the module docstring); a JSON-ready dict."""
     from motionsynth.workflows.reproduce import PRESETS
 
-    config = classifier or PRESETS["fast"].classifier
+    fast = PRESETS["fast"]
+    config = classifier or fast.classifier
+    prior = ModelConfig().prior  # the generators' seed frames; classifiers see the rest of each window
     started = time.time()
 
     def say(text: str) -> None:  # stderr: stdout may be the JSON
@@ -49,11 +50,11 @@ def recognition_difficulty(
 
     say(f"[1/3] windows ({source or 'motions'})")
     data = prepare(motions, PrepareOptions(), source=source, progress=progress)
-    keep = cap_per_group(data, PER_GROUP)
+    keep = cap_per_group(data, fast.windows_per_group)
     subjects = data.subjects[keep]
     if len(set(subjects.tolist())) < 3:
         raise DataError(f"{source or 'the data'}: LOSO recognition needs at least 3 subjects")
-    clips = flat_clips(data.windows[keep][:, PRIOR:])
+    clips = flat_clips(data.windows[keep][:, prior:])
     actions, y_action = class_indices(data.labels["action"][keep])
     affects, y_affect = class_indices(data.labels["affect"][keep])
     folds = leave_one_subject_out(subjects)

@@ -121,13 +121,18 @@ class Key:
     targets: dict
 
 
+def key_frames(key: Key, fps: float) -> tuple[int, int]:
+    """(moving, holding) frames that :func:`animate` gives ``key``."""
+    return max(1, int(key.move * fps)), int(key.hold * fps)
+
+
 def animate(keys: list[Key], rest: dict, fps: float, abrupt: float) -> dict:
     """Angles (T,) through keyframes with minimum-jerk moves; abrupt moves arrive early."""
     names = list(rest)
     current = {n: float(rest[n][0]) for n in names}
     pieces = {n: [] for n in names}
     for key in keys:
-        frames_move, frames_hold = max(1, int(key.move * fps)), int(key.hold * fps)
+        frames_move, frames_hold = key_frames(key, fps)
         s = _smoothstep(np.arange(1, frames_move + 1) / frames_move * (1 + abrupt))
         for n in names:
             target = float(key.targets.get(n, current[n]))

@@ -55,7 +55,7 @@ class Subject:
     amplitude_style: float = 1.0  # size of arm-action movements
     sway: float = 0.6  # postural sway while standing, degrees
     fidget: float = 0.0  # chance that a stretch of standing holds a fidget
-    habits: dict = field(default_factory=dict)  # preferred variants and arm offsets (variants.habits)
+    habits: dict = field(default_factory=dict)  # preferred variants and arm offsets (see habits())
 
 
 def subject_ids(count: int, rng: np.random.Generator) -> list[str]:
@@ -68,10 +68,37 @@ def subject_ids(count: int, rng: np.random.Generator) -> list[str]:
     return ids
 
 
-def habits(rng: np.random.Generator) -> dict:
-    from motionsynth.data.synthetic.variants import habits as draw
+# the default library's variants of lifting and throwing, with their overall frequencies
+LIFT_FROM = {"floor": 0.4, "chair": 0.3, "table": 0.3}
+THROWS = {"overarm": 0.5, "sidearm": 0.25, "underarm": 0.25}
 
-    return draw(rng)
+
+def habits(rng: np.random.Generator) -> dict:
+    """A subject's habitual ways: preferred throw and lift variants, how often both hands lift,
+    the door height they knock at, and personal offsets of the arm's angles (radians)."""
+    concentration = 0.3
+    return {
+        "throw": tuple(rng.dirichlet(concentration * 3 * np.array(list(THROWS.values())))),
+        "lift": tuple(rng.dirichlet(concentration * 3 * np.array(list(LIFT_FROM.values())))),
+        "two_hands": float(rng.uniform(0.2, 1.0)),
+        "knock_height": float(rng.uniform(70, 110)),
+        "shoulder": float(np.radians(rng.normal(0.0, 15.0))),
+        "elbow": float(np.radians(rng.normal(0.0, 18.0))),
+    }
+
+
+def _hard_style(subject: Subject, rng: np.random.Generator) -> Subject:
+    """The default library's extra personal style on top of ``subject``."""
+    return replace(
+        subject,
+        lean=subject.lean + float(np.radians(abs(rng.normal(0.0, 4.0)))),  # stoop
+        speed_style=float(np.clip(rng.normal(1.0, 0.15), 0.7, 1.4)),
+        expressiveness=float(np.clip(rng.normal(1.0, 0.35), 0.25, 1.8)),
+        amplitude_style=float(np.clip(rng.normal(1.0, 0.12), 0.75, 1.3)),
+        sway=float(rng.uniform(0.4, 1.4)),
+        fidget=float(rng.uniform(0.15, 0.6)),
+        habits=habits(rng),
+    )
 
 
 def make_subjects(count: int = 30, seed: int = 0, difficulty: str = "hard") -> list[Subject]:
@@ -105,17 +132,8 @@ def make_subjects(count: int = 30, seed: int = 0, difficulty: str = "hard") -> l
                 handedness="l" if rng.random() < 0.1 else "r",
             )
         )
-        style = {
-            "lean": subjects[-1].lean + float(np.radians(abs(extra.normal(0.0, 4.0)))),  # stoop
-            "speed_style": float(np.clip(extra.normal(1.0, 0.15), 0.7, 1.4)),
-            "expressiveness": float(np.clip(extra.normal(1.0, 0.35), 0.25, 1.8)),
-            "amplitude_style": float(np.clip(extra.normal(1.0, 0.12), 0.75, 1.3)),
-            "sway": float(extra.uniform(0.4, 1.4)),
-            "fidget": float(extra.uniform(0.15, 0.6)),
-            "habits": habits(extra),
-        }
         if difficulty == "hard":
-            subjects[-1] = replace(subjects[-1], **style)
+            subjects[-1] = _hard_style(subjects[-1], extra)
     return subjects
 
 

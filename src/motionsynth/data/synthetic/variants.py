@@ -5,7 +5,7 @@ placed on a shelf raises the arm as high as a knock; an underarm throw starts wi
 a lift; between repetitions people sway, shift their weight and touch their face. This module
 draws, per recording:
 
-- **knock**: either hand (the dominant one 85 %), a door at chest to head height, two to seven
+- **knock**: either hand (the dominant one 65 %), a door at chest to head height, two to seven
   knocks in each of one to three bursts, a per-knock tempo;
 - **lift**: from the floor, a chair or a table, with one hand or both, carried to the chest and
   placed anywhere from table to shelf height;
@@ -36,14 +36,13 @@ from motionsynth.data.synthetic.actions import (
     _scaled,
     _smooth_noise,
     animate,
+    key_frames,
     warp_with_times,
 )
-from motionsynth.data.synthetic.body import Subject
+from motionsynth.data.synthetic.body import LIFT_FROM, THROWS, Subject
 
 KNOCKS = {"angry": (3, 8), "sad": (2, 5), "happy": (3, 7), "neutral": (2, 6)}  # [low, high) per burst
 STRENGTH = {"angry": 1.35, "sad": 0.7, "happy": 1.1, "neutral": 1.0}
-LIFT_FROM = {"floor": 0.4, "chair": 0.3, "table": 0.3}
-THROWS = {"overarm": 0.5, "sidearm": 0.25, "underarm": 0.25}
 
 
 def intensity(affect: Affect, k: float) -> Affect:
@@ -108,20 +107,6 @@ def arm_action(
     return pose, np.full(frames, rng.uniform(0, 2 * np.pi)), variant
 
 
-def habits(rng: np.random.Generator) -> dict:
-    """A subject's habitual ways: preferred throw and lift variants, how often both hands lift,
-    the door height they knock at, and personal offsets of the arm's angles."""
-    concentration = 0.3
-    return {
-        "throw": tuple(rng.dirichlet(concentration * 3 * np.array(list(THROWS.values())))),
-        "lift": tuple(rng.dirichlet(concentration * 3 * np.array(list(LIFT_FROM.values())))),
-        "two_hands": float(rng.uniform(0.2, 1.0)),
-        "knock_height": float(rng.uniform(70, 110)),
-        "shoulder": float(rng.normal(0.0, 15.0)) * RAD,
-        "elbow": float(rng.normal(0.0, 18.0)) * RAD,
-    }
-
-
 def _habitual(targets: dict, habit: dict) -> dict:
     """Arm targets moved by the subject's personal offsets (shoulder flexion, elbow)."""
     out = dict(targets)
@@ -181,7 +166,7 @@ def _free_arm(pose: dict, moves: list[Key], hand: str, rng: np.random.Generator,
 
 def _frames(keys: list[Key], fps: float) -> int:
     """Frames that :func:`animate` makes of ``keys``."""
-    return sum(max(1, int(k.move * fps)) + int(k.hold * fps) for k in keys)
+    return sum(sum(key_frames(k, fps)) for k in keys)
 
 
 def _other(side: str) -> str:
@@ -360,4 +345,4 @@ def _throw(
     ]
 
 
-__all__ = ["affect_intensity", "arm_action", "habits", "intensity"]
+__all__ = ["LIFT_FROM", "THROWS", "affect_intensity", "arm_action", "intensity"]
