@@ -56,11 +56,19 @@ def test_y_up_becomes_z_up_and_scale_is_applied(tmp_path):
     assert motion.skeleton.joint_names == ("Hips", "Arm")
 
 
-def test_channel_order_matters():
+def test_channel_order_is_the_rotation_order():
+    """The arm's rotation channels, listed Z Y X or X Y Z, are applied in the order listed
+    (intrinsic rotations, as the BVH format defines): scipy's Euler angles are the reference."""
+    from scipy.spatial.transform import Rotation
+
     swapped = TINY.replace("Zrotation Yrotation Xrotation\n", "Xrotation Yrotation Zrotation\n")
-    a = forward_kinematics(parse_bvh(TINY.replace("5 0 0 0", "0 30 40 50")))[0]
-    b = forward_kinematics(parse_bvh(swapped.replace("5 0 0 0", "0 30 40 50")))[1]
-    assert not np.allclose(a, b)
+    root = Rotation.from_euler("Z", 90, degrees=True)
+    arm = np.array([1.0, 2, 3]) + root.apply([1.0, 0, 0])  # the arm's Y position channel is 0 now
+    for text, order in ((TINY, "ZYX"), (swapped, "XYZ")):
+        joints, sites = forward_kinematics(parse_bvh(text.replace("5 0 0 0", "0 30 40 50")))
+        expected = arm + (root * Rotation.from_euler(order, [30, 40, 50], degrees=True)).apply([1.0, 0, 0])
+        np.testing.assert_allclose(joints[1, 1], arm, atol=1e-9)
+        np.testing.assert_allclose(sites[1, 0], expected, atol=1e-9)
 
 
 def test_matches_an_independent_bvh_library(real_bvh):

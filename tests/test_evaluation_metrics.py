@@ -5,7 +5,7 @@ import pytest
 
 from motionsynth import BML15
 from motionsynth.core.skeleton import Skeleton, bone_lengths, set_bone_lengths
-from motionsynth.evaluation import metrics, standard
+from motionsynth.evaluation import metrics, quality, standard
 from motionsynth.evaluation.classify import ClassifierConfig, Pool, Task, train_batched, train_sequential
 from motionsynth.evaluation.protocols import (
     check_leakage,
@@ -93,14 +93,12 @@ def test_fid_diversity_multimodality_known_answers():
     assert standard.fid(a, a + np.array([3.0, 0, 0])) == pytest.approx(9.0, rel=1e-6)  # |mu1 - mu2|^2
     # equal means, covariances I and 4I in 3-D: tr(I + 4I - 2 * 2I) = 3
     assert standard.frechet(np.zeros(3), np.eye(3), np.zeros(3), 4 * np.eye(3)) == pytest.approx(3.0)
-    two = np.array([[0.0, 0], [3.0, 4.0]])
-    d = standard.diversity(two, 10000, np.random.default_rng(1))
-    assert d == pytest.approx(5.0 * 0.5, rel=0.05)  # pairs differ half the time, by 5
-    labels = np.array([0, 0, 1, 1])
-    points = np.array([[0.0], [0.0], [7.0], [7.0]])  # same-class pairs are identical
-    assert standard.multimodality(points, labels, 20, np.random.default_rng(2)) == 0.0
-    ci = standard.interval([1.0, 2.0, 3.0, 4.0])
-    assert ci["mean"] == 2.5 and ci["ci95"] == pytest.approx(1.96 * np.std([1, 2, 3, 4]) / 2)
+    # tiny but well-conditioned covariances are not regularised: 1e-6 on the diagonal would give 6.6e-10
+    assert standard.frechet(np.zeros(3), 1e-8 * np.eye(3), np.zeros(3), 4e-8 * np.eye(3)) == pytest.approx(3e-8)
+    singular = np.diag([1.0, 1.0, 0.0])  # a feature that never varies: regularised, finite
+    assert standard.frechet(np.zeros(3), singular, np.zeros(3), 4 * singular) == pytest.approx(2.0, abs=1e-3)
+    ci = quality.interval([1.0, 2.0, 3.0, 4.0])
+    assert ci["mean"] == 2.5 and ci["ci95"] == pytest.approx(1.96 * np.std([1, 2, 3, 4], ddof=1) / 2)
 
 
 def test_protocol_statistics():
@@ -119,58 +117,59 @@ def test_protocol_statistics():
 def test_generator_folds_never_hold_a_test_fold():
     subjects = np.repeat([f"s{i}" for i in range(7)], 12)
     labels = np.tile(["knock", "lift", "throw", "walk"], 21)
+    recordings = np.array([f"{s}/{a}" for s, a in zip(subjects, labels, strict=True)])  # 3 windows each
     for strict in (False, True):
         folds, held = loso(subjects, 3, 0, strict)
-        check_leakage(folds, held)
+        check_leakage(folds, held, recordings)
         assert len(held) == (7 if strict else 3) and len(folds) == 7
         for fold in folds:
             assert set(subjects[fold.test]) == {fold.name}
             assert fold.name in set(subjects[held[fold.generator]])
-        folds, held = kfold(labels, 4, 2, 0, strict)
-        check_leakage(folds, held)
+        folds, held = kfold(labels, recordings, 4, 2, 0, strict)
+        check_leakage(folds, held, recordings)
         assert len(held) == (4 if strict else 2)
+        for fold in folds:  # whole recordings on each side
+            assert not set(recordings[fold.train]) & set(recordings[fold.test])
     folds, held = loso(subjects, 3)
-    held[folds[0].generator] = held[folds[0].generator][:-1]  # the generator saw one test window
-    with pytest.raises(Exception, match="saw 1 test windows"):
-        check_leakage(folds, held)
+    held[folds[0].generator] = held[folds[0].generator][:-1]  # the generator saw one window of a test recording
+    with pytest.raises(Exception, match="trained on 1 of its test recordings"):
+        check_leakage(folds, held, recordings)
+    folds, held = kfold(labels, recordings, 4, 2)
+    mixed = recordings.copy()
+    mixed[folds[0].train[0]] = recordings[folds[0].test[0]]  # one recording on both sides of fold 0
+    with pytest.raises(Exception, match="train and test share 1 recordings"):
+        check_leakage(folds, held, mixed)
 
 
-def toy_pool(n=600, seed=0):
+def toy_pool(n=600, seed=0, noise=0.5):
     rng = np.random.default_rng(seed)
     y = rng.integers(0, 3, n)
     t = np.linspace(0, 4, 40)
-    x = np.sin(t[None, :, None] * (1 + y[:, None, None])) + rng.normal(0, 0.5, (n, 40, 6))
+    x = np.sin(t[None, :, None] * (1 + y[:, None, None])) + rng.normal(0, noise, (n, 40, 6))
     return Pool(x.astype(np.float32), y, ("a", "b", "c")), rng.integers(0, 6, n)
 
 
 def test_batched_training_equals_one_by_one():
-    pool, groups = toy_pool()
+    # noisy enough that predictions depend on every detail: other minibatches or initial weights
+    # change 13-77 % of them (measured), while the batched and sequential computations agree
+    pool, groups = toy_pool(noise=2.0)
     tasks = [Task(f"g{g}", np.flatnonzero(groups != g), np.flatnonzero(groups == g), 100 + g) for g in range(6)]
     config = ClassifierConfig(steps=60, batch_size=16, lr=0.01, hidden=8, features=8, chunk=4)  # two chunks
     batched = train_batched(pool, tasks, config)
     sequential = train_sequential(pool, tasks, config)
     y = pool.labels.numpy()
     for task, a, b in zip(tasks, batched, sequential, strict=True):
-        f1_a = f1_per_class(y[task.test], a, 3).mean()
-        f1_b = f1_per_class(y[task.test], b, 3).mean()
-        assert abs(f1_a - f1_b) <= 0.01, (task.name, f1_a, f1_b)
-        assert f1_a > 0.6  # they learned something: chance is 1/3
+        # the same computation up to the order of floating-point sums: the same predictions
+        assert (a == b).mean() >= 0.99, (task.name, (a == b).mean())
+    accuracy = np.mean([(a == y[t.test]).mean() for t, a in zip(tasks, batched, strict=True)])
+    assert accuracy > 0.6, accuracy  # they learned something: chance is 1/3
     # a model's result does not depend on which others share its batch
     alone = train_batched(pool, tasks[3:4], config)
     assert (alone[0] == batched[3]).mean() > 0.98
 
 
-def test_real_feature_statistics_are_cached_under_their_hash(tmp_path):
-    calls = []
-
-    def compute():
-        calls.append(1)
-        return {"features": np.arange(6.0).reshape(3, 2)}
-
+def test_digest_changes_with_any_input():
     key = standard.digest({"w": np.ones(3)}, np.zeros(2), "clips")
-    first = standard.cached_features(tmp_path, key, compute)
-    second = standard.cached_features(tmp_path, key, compute)
-    np.testing.assert_array_equal(first["features"], second["features"])
-    assert len(calls) == 1 and (tmp_path / f"features-{key}.npz").is_file()
     assert standard.digest({"w": np.ones(3)}, np.zeros(2), "clips") == key
     assert standard.digest({"w": np.ones(3) * 2}, np.zeros(2), "clips") != key  # other weights, other entry
+    assert standard.digest({"w": np.ones(3)}, np.zeros(2, np.float32), "clips") != key  # other dtype

@@ -99,6 +99,28 @@ def test_the_trainer_passes_those_counts_to_the_average(prepared):
     assert seen == [1, 2, 3, 4, 5, 6]
 
 
+def test_the_weight_average_is_the_warmed_up_exponential_average_of_every_update(prepared):
+    """Recomputed by hand from the generator's weights after each of its updates."""
+    config = Config.from_toml("smoke", ["train.n_generator=2", "train.ema=0.9", "train.n_critic=1"])
+    trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    expected = {k: v.clone().double() for k, v in trainer.average.state_dict().items()}  # the initial weights
+    original = trainer._update_average
+
+    def update(updates):
+        original(updates)
+        decay = min(0.9, (1.0 + updates) / (10.0 + updates))
+        for k, v in trainer.networks["generator"].state_dict().items():
+            expected[k] = decay * expected[k] + (1 - decay) * v.double() if v.is_floating_point() else v.double()
+
+    trainer._update_average = update
+    for iteration in range(4):
+        trainer.generator_step(iteration, False)
+    for k, v in trainer.average.state_dict().items():
+        torch.testing.assert_close(v.double(), expected[k], rtol=1e-5, atol=1e-6, msg=k)
+    raw = trainer.networks["generator"].state_dict()
+    assert any(not torch.allclose(raw[k], v) for k, v in trainer.average.state_dict().items())
+
+
 def test_config_validation_names_the_key():
     with pytest.raises(ConfigError, match="model.kind"):
         Config.from_toml("smoke", ["model.kind='x'"])

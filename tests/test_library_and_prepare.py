@@ -119,5 +119,8 @@ def test_prepared_folder_is_written_atomically(tmp_path, monkeypatch):
     )
     with pytest.raises(OSError, match="disk full"):
         save_prepared(data, tmp_path / "prepared")
-    assert list(tmp_path.iterdir()) == []
-    assert json  # the real module is untouched outside the patch
+    assert list(tmp_path.iterdir()) == []  # no partial folder, no temporary left behind
+    monkeypatch.undo()
+    again = load_prepared(save_prepared(data, tmp_path / "prepared"))  # nothing in the way of a retry
+    np.testing.assert_array_equal(again.windows, data.windows)
+    np.testing.assert_array_equal(again.recordings, data.recordings)

@@ -11,7 +11,7 @@ from motionsynth.data.gait import bone_lengths
 from motionsynth.data.normalise import Normaliser
 from motionsynth.data.preprocess import canonicalise, facing, fill_missing, resample
 from motionsynth.data.segment import _foot_forward, gait_cycles, heel_strikes, stride_period, windows
-from motionsynth.data.splits import holdout_subjects, leave_one_subject_out, stratified_kfold, subject_groups
+from motionsynth.data.splits import holdout_subjects, leave_one_subject_out, stratified_group_kfold, subject_groups
 from tests.helpers import recording
 
 
@@ -121,14 +121,16 @@ def test_splits():
     assert len(loso) == 5 and all(
         len(set(subjects[test])) == 1 and subjects[test][0] not in subjects[train] for train, test in loso
     )
-    folds = stratified_kfold(labels, k=10)
-    assert len(folds) == 10 and all((labels[test] == "x").sum() == 5 for _, test in folds)
+    recordings = np.array([f"{s}/{label}/{i // 4}" for i, (s, label) in enumerate(zip(subjects, labels, strict=True))])
+    folds = stratified_group_kfold(labels, recordings, k=10)  # 50 recordings of 2 windows
+    assert len(folds) == 10 and all(4 <= (labels[test] == "x").sum() <= 6 for _, test in folds)  # 2-3 recordings
+    assert all(not set(recordings[train]) & set(recordings[test]) for train, test in folds)
     groups = subject_groups(subjects, k=2, seed=1)
     assert all(not set(subjects[a]) & set(subjects[b]) for a, b in groups)
     assert sorted(np.concatenate([t for _, t in groups]).tolist()) == list(range(100))
     assert len(holdout_subjects(subjects.tolist(), 0.4, seed=3)) == 2
-    with pytest.raises(DataError, match="at least 20 examples"):
-        stratified_kfold(labels[:30], k=20)
+    with pytest.raises(DataError, match="at least 20 recordings of each class; 'x' has 8"):
+        stratified_group_kfold(labels[:30], recordings[:30], k=20)
 
 
 def test_mirror_swaps_sides_and_is_an_involution():

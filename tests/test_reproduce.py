@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -13,9 +14,9 @@ import pytest
 from motionsynth.cli.main import main
 from motionsynth.core.errors import ConfigError
 from motionsynth.data.prepare import load_prepared
-from motionsynth.evaluation.protocols import kfold
+from motionsynth.data.synthetic.library import cache_dir
 from motionsynth.training.checkpoint import checkpoints
-from motionsynth.workflows.reproduce import PRESETS, evaluate_run, reproduce
+from motionsynth.workflows.reproduce import PRESETS, evaluate_run, reproduce, with_preset
 from tests.helpers import free_port
 
 PAPER_ROWS = ("real", "real + Attention WGAN-GP", "real + LSTM", "Attention WGAN-GP only", "LSTM only")
@@ -40,64 +41,126 @@ def test_report_has_every_part(smoke):
     html = (out / "report.html").read_text()
     assert html.count("data:image/png;base64,") >= 4 and "http" not in html.split("<body>")[1]
     saved = json.loads((out / "results.json").read_text())
-    f1 = saved["classification"]["loso"]["sets"]["real+attention@10%"]["f1_by_class"]["walk"]
-    assert 0 <= f1["mean"] <= 100 and f1["std"] >= 0
-    assert saved["classification"]["loso"]["wilcoxon"]["real+lstm@20% vs real@20%"]["p"] <= 1.0
-    assert len(saved["classification"]["loso"]["sets"]["real"]["macro_f1"]) == 6  # one per subject
+    assert saved["classification"]["loso"]["wilcoxon"]["real+lstm@20% vs real@20%"]["n"] == 6  # one per subject
+    assert "no-attention" not in {k.split("+")[-1] for k in saved["classification"]["loso"]["sets"] if "@" in k}
     standard = saved["evaluation"]["models"]["attention"]["standard"]
-    assert standard["generated"]["fid"]["n"] == PRESETS["smoke"].repetitions
-    assert np.isfinite(standard["real"]["fid_real_vs_real"]["mean"])
+    assert standard["fid"]["n"] == PRESETS["smoke"].repetitions
+    assert standard["fid_set_size"] == standard["clips"] // 2  # floor and model FID on sets of the same size
+    assert "halves A and B of" in md and "trained only on real windows that set contains" in md
     curves = saved["evaluation"]["models"]["lstm"]["curves"]
-    assert len(curves["angle_error_deg"]) == 70 and len(curves["position_error_m"]) == 100
+    walk, knock = curves["walk"], curves["knock"]
+    assert knock["fps"] == 30 and walk["fps"] > 90  # gait cycles are resampled: seconds, not frames
+    assert knock["angle_frames"] == 70 and walk["angle_frames"] == 100  # 2.33 s, or as much as there is
+    assert knock["seconds"][69] == pytest.approx(70 / 30) and len(walk["mean_angle_generated_deg"]) == 100
     rollouts = saved["evaluation"]["models"]["attention"]["rollouts"]
     assert set(rollouts) == {"10s", "30s"} and all(r["finite"] for r in rollouts.values())
     assert (out / rollouts["30s"]["pose_strip"]).is_file()
     assert set(saved["models"]) == {"attention", "lstm", "no-attention"}
 
 
-def test_no_generator_saw_its_folds_test_data(smoke):
-    out, results = smoke
-    data = load_prepared(out / "data" / "prepared")
-    for key in results["models"]:
-        for fold in results["classification"]["loso"]["folds"]:
-            g = load_prepared(out / "generators" / "loso" / key / f"fold-{fold['generator_fold']}" / "prepared")
-            assert fold["name"] not in set(g.subjects[g.split == "train"].tolist())
-        folds, _ = kfold(data.labels["action"], PRESETS["smoke"].kfold, PRESETS["smoke"].generator_folds)
-        for fold in folds:
-            g = load_prepared(out / "generators" / "kfold" / key / f"fold-{fold.generator}" / "prepared")
-            assert g.split[fold.test].tolist() == ["test"] * len(fold.test)
-            np.testing.assert_array_equal(g.windows[fold.test], data.windows[fold.test])  # same windows
+def leaks(out: Path) -> list[str]:
+    """Every classifier task's training recordings (real, and those its synthetic windows'
+    generator trained on) that are also among its test recordings, read from disk."""
+    recordings = load_prepared(out / "data" / "prepared").recordings
+    found = []
+    for protocol in ("loso", "kfold"):
+        with np.load(out / "classify" / f"{protocol}-tasks.npz") as tasks:
+            for i in range(int(tasks["count"])):
+                name, test = str(tasks[f"name_{i}"]), set(recordings[tasks[f"test_{i}"]].tolist())
+                seen = set(recordings[tasks[f"real_{i}"]].tolist()) | set(recordings[tasks[f"seeded_{i}"]].tolist())
+                if str(tasks[f"generator_{i}"]):
+                    g = load_prepared(out / str(tasks[f"generator_{i}"]) / "prepared")
+                    trained = g.origin[g.split == "train"]
+                    seen |= set(recordings[trained].tolist())
+                    if "@" in name and not set(trained.tolist()) <= set(tasks[f"real_{i}"].tolist()):
+                        found.append(f"{name}: its scarcity generator trained on windows the classifier was denied")
+                if seen & test:
+                    found.append(f"{name}: trained on {len(seen & test)} of its test recordings")
+    return found
+
+
+def test_no_classifier_or_generator_saw_a_test_recording(smoke):
+    out, _ = smoke
+    with np.load(out / "classify" / "kfold-tasks.npz") as tasks:
+        assert int(tasks["count"]) == 3 * 7  # every task was checked
+    assert leaks(out) == []
+    with np.load(out / "classify" / "loso-tasks.npz") as tasks:  # scarce sets are scarce
+        sizes = {str(tasks[f"name_{i}"]): len(tasks[f"real_{i}"]) for i in range(int(tasks["count"]))}
+    for name, size in sizes.items():
+        if "@" in name:
+            fraction = int(name.split("@")[1].split("%")[0]) / 100
+            full = sizes[re.sub(r"real(\+[\w-]+)?@\d+%", "real", name)]  # the same fold's 100 % real set
+            assert abs(size / full - fraction) < 0.03, (name, size, full)
+
+
+def test_a_leaking_split_is_found_on_disk(tmp_path, monkeypatch):
+    """The check above, against a deliberately broken k-fold (windows, not recordings)."""
+    from motionsynth.workflows.reproduce import generators
+
+    def by_window(labels, recordings, k=10, generator_folds=5, seed=0, strict=False):
+        folds, held = original(labels, np.arange(len(labels)).astype(str), k, generator_folds, seed, strict)
+        return folds, held
+
+    original = generators.kfold
+    monkeypatch.setattr(generators, "kfold", by_window)
+    monkeypatch.setattr(generators, "check_leakage", lambda *a: None)  # the guard would refuse to go on
+    small = with_preset("smoke", ablations=(), scarcity=(), rollout_seconds=(2.0,), repetitions=1)
+    monkeypatch.setitem(PRESETS, "smoke", small)
+    reproduce(tmp_path / "r", preset="smoke", progress=False)
+    found = leaks(tmp_path / "r")
+    assert found and all(f.startswith("kfold/") for f in found)
 
 
 def test_resumes_where_it_stopped(smoke, tmp_path):
     out, results = smoke
     copy = tmp_path / "copy"
     shutil.copytree(out, copy)
-    # interrupt: one generator mid-training (last checkpoint gone, not marked done), one protocol unscored
+    # interrupt: one generator mid-training (last checkpoint gone, not marked done); its synthetic
+    # windows and every result made from them are still there, and now stale
     folder = copy / "generators" / "kfold" / "attention" / "fold-1"
     (folder / "done.json").unlink()
     run = next((folder / "runs").iterdir())
     checkpoints(run)[-1].unlink()
-    (copy / "classify" / "kfold.json").unlink()
-    (copy / "metrics.json").unlink()
+    before = {p: json.loads((copy / p).read_text())["made_from"] for p in ("classify/kfold.json", "classify/loso.json")}
+    with np.load(folder / "synthetic.npz") as archive:
+        made_from = str(archive["made_from"])
+    loso_written = (copy / "classify" / "loso.json").stat().st_mtime_ns
     again = reproduce(copy, preset="smoke", progress=False)
     assert (folder / "done.json").is_file() and len(list((folder / "runs").iterdir())) == 1  # resumed, not new
+    with np.load(folder / "synthetic.npz") as archive:
+        assert str(archive["made_from"]) != made_from  # made again by the resumed generator
+    assert json.loads((copy / "classify/kfold.json").read_text())["made_from"] != before["classify/kfold.json"]
+    assert (copy / "classify" / "loso.json").stat().st_mtime_ns == loso_written  # untouched: still fresh
+    # resuming is exact (random state, sampler, optimiser restored), so the numbers are the same
     assert again["classification"] == json.loads(json.dumps(results["classification"]))
+    moved = tmp_path / "moved"
+    copy.rename(moved)  # paths are stored relative to the folder: a moved reproduction still reads
+    assert reproduce(moved, preset="smoke", progress=False)["classification"] == again["classification"]
     with pytest.raises(ConfigError, match="other settings"):
-        reproduce(copy, preset="fast", progress=False)
+        reproduce(moved, preset="fast", progress=False)
 
 
 def test_evaluate_one_run(smoke, tmp_path, capsys):
     out, _ = smoke
     run = next((out / "generators" / "loso" / "attention" / "fold-0" / "runs").iterdir())
     result = evaluate_run(run, repetitions=2, progress=False)
-    assert result["standard"]["generated"]["fid"]["n"] == 2 and "foot_skating_m_per_s" in result["per_action"]["walk"]
-    assert main(["evaluate", "--run", str(run), "--repetitions", "2", "--out", str(tmp_path / "m.json")]) == 0
-    assert json.loads((tmp_path / "m.json").read_text())["run"] == str(run)
-    assert "FID" in capsys.readouterr().out
-    from motionsynth.data.prepare import load_prepared, save_prepared, subset
+    assert result["standard"]["fid"]["n"] == 2 and "foot_skating_m_per_s" in result["per_action"]["walk"]
+    again = evaluate_run(run, repetitions=2, progress=False)  # the same evaluator, cached: the same numbers
+    assert again["standard"]["fid"] == result["standard"]["fid"]
+    key = result["standard"]["evaluator"]["key"]
+    assert again["standard"]["evaluator"]["key"] == key and (cache_dir() / f"recogniser-{key}.pt").is_file()
+    assert main(["evaluate", "--run", str(run), "--repetitions", "2", "--step", "2", "--label", "affect",
+                 "--out", str(tmp_path / "m.json")]) == 0  # fmt: skip
+    saved = json.loads((tmp_path / "m.json").read_text())
+    assert saved["run"] == str(run) and saved["step"] == 2 and saved["label"] == "affect"
+    assert saved["standard"]["evaluator"]["key"] != result["standard"]["evaluator"]["key"]  # another label
+    assert "step 2: FID" in capsys.readouterr().out
+    assert main(["evaluate", "--run", str(run), "--step", "3", "--out", str(tmp_path / "s.json")]) == 2
+    assert "no checkpoint of iteration 3; it keeps iterations 2, 4" in capsys.readouterr().err
+    from motionsynth.data.prepare import save_prepared, subset
+    from motionsynth.training.run import prepared_path
 
-    own = load_prepared(json.loads((run / "data.json").read_text())["prepared"])
+    own = load_prepared(prepared_path(run))
     no_test = save_prepared(subset(own, np.arange(len(own.windows))), tmp_path / "no-test")
     assert main(["evaluate", "--run", str(run), "--data", str(no_test), "--out", str(tmp_path / "x.json")]) == 2
     assert "holds no held-out (test) windows" in capsys.readouterr().err and not (tmp_path / "x.json").exists()
@@ -132,6 +195,11 @@ def test_torchrun_spreads_generators_and_classifiers_over_ranks(smoke, tmp_path)
     assert ranks == {0, 1}
     assert {p.name for p in (tmp_path / "r" / "classify" / "parts").iterdir()} >= {"loso-0.npz", "loso-1.npz"}
     spread = json.loads((tmp_path / "r" / "results.json").read_text())
+    for folder in ("generators/kfold/lstm/fold-2", "generators/loso@10%/attention/fold-1"):
+        with np.load(tmp_path / "r" / folder / "synthetic.npz") as a, np.load(out / folder / "synthetic.npz") as b:
+            np.testing.assert_allclose(a["clips"], b["clips"], atol=1e-3)  # each generator trained alike
     for protocol in ("loso", "kfold"):
-        assert spread["classification"][protocol]["folds"] == results["classification"][protocol]["folds"]
-        assert set(spread["classification"][protocol]["sets"]) == set(results["classification"][protocol]["sets"])
+        ours, alone = spread["classification"][protocol], results["classification"][protocol]
+        assert ours["folds"] == alone["folds"] and set(ours["sets"]) == set(alone["sets"])
+        for name, entry in alone["sets"].items():  # the same classifiers, whichever rank trained them
+            np.testing.assert_allclose(ours["sets"][name]["macro_f1"], entry["macro_f1"], atol=0.05, err_msg=name)

@@ -66,8 +66,9 @@ def _seeds(args, synthesizer, labels):
         return np.repeat(seed, args.count, axis=0), fps
     if args.seed_from_data:
         from motionsynth.data.prepare import load_prepared
+        from motionsynth.training.run import prepared_path
 
-        data = load_prepared(json.loads((args.run / "data.json").read_text())["prepared"])
+        data = load_prepared(prepared_path(args.run))
         mask = data.split == args.seed_from_data
         for field, value in labels.items():
             mask &= data.labels[field] == value

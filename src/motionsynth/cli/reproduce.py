@@ -21,7 +21,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", type=Path, required=True, help="folder for everything")
     parser.add_argument(
         "--preset", default="fast", choices=("smoke", "fast", "paper"),
-        help="smoke (minutes), fast (about an hour on 2 cores), paper",
+        help="smoke (minutes), fast (40 generators: hours on 2 cores), paper (a GPU)",
     )  # fmt: skip
     parser.add_argument(
         "--data", type=Path, help="a Body Movement Library folder (default: the built-in synthetic one)"
@@ -33,6 +33,11 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="what the classifiers recognise: action (the paper) or affect",
     )
     parser.add_argument("--strict", action="store_true", help="one generator per test fold instead of K = 5 groups")
+    parser.add_argument(
+        "--scarcity-generators", default="subset", choices=("subset", "full"),
+        help="subset (default): the generators that augment 10 %% / 20 %% of the data train on that subset only; "
+        "full: the first version's shortcut, generators trained on all of the fold's data (labelled in the report)",
+    )  # fmt: skip
     parser.set_defaults(handler=run_reproduce)
 
     parser = commands.add_parser(
@@ -44,6 +49,10 @@ def register(commands: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--run", type=Path, required=True, help="a run folder")
     parser.add_argument("--data", type=Path, help="a prepared folder or a library folder (default: the run's data)")
+    parser.add_argument(
+        "--label", default="action", choices=("action", "affect"), help="what the recognition evaluator recognises"
+    )
+    parser.add_argument("--step", type=int, help="the checkpoint's iteration (default: the latest)")
     parser.add_argument("--repetitions", type=int, default=20, help="repetitions of the standard metrics (default 20)")
     parser.add_argument("--out", type=Path, required=True, help="output .json file")
     parser.set_defaults(handler=run_evaluate)
@@ -53,7 +62,8 @@ def run_reproduce(args: argparse.Namespace) -> int:
     from motionsynth.workflows.reproduce import reproduce
 
     check_parent(args.out)
-    reproduce(args.out, preset=args.preset, data=args.data, label=args.label, strict=args.strict)
+    reproduce(args.out, preset=args.preset, data=args.data, label=args.label, strict=args.strict,
+              scarcity_generators=args.scarcity_generators)  # fmt: skip
     return 0
 
 
@@ -66,10 +76,12 @@ def run_evaluate(args: argparse.Namespace) -> int:
     if not 1 <= args.repetitions <= 1000:
         raise MotionsynthError(f"--repetitions must be between 1 and 1000, got {args.repetitions}")
     check_parent(args.out)
-    result = evaluate_run(args.run, data=args.data, repetitions=args.repetitions)
+    result = evaluate_run(args.run, data=args.data, label=args.label, step=args.step, repetitions=args.repetitions)
     write_bytes_atomic(args.out, json.dumps(result, indent=1).encode())
-    g = result["standard"]["generated"]
-    print(f"FID {g['fid']['mean']:.3f} ± {g['fid']['ci95']:.3f} (real vs real {result['standard']['real']['fid_real_vs_real']['mean']:.3f}), "
-          f"accuracy {g['accuracy']['mean']:.3f}, diversity {g['diversity']['mean']:.3f}, multimodality {g['multimodality']['mean']:.3f}")  # fmt: skip
+    g = result["standard"]
+    print(f"step {result['step']}: FID {g['fid']['mean']:.3f} ± {g['fid']['ci95']:.3f} (floor {g['fid_floor']['mean']:.3f}, "
+          f"{g['fid_over_floor']:.1f}x; {g['fid_set_size']} vs {g['fid_set_size']} clips), accuracy {g['accuracy']['mean']:.3f} "
+          f"(evaluator on real: {g['evaluator']['accuracy_on_held_out_real']:.3f}), diversity {g['diversity']['mean']:.3f} "
+          f"(real {g['diversity_real']['mean']:.3f}), multimodality {g['multimodality']['mean']:.3f}")  # fmt: skip
     print(f"wrote {args.out}")
     return 0

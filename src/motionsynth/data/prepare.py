@@ -30,7 +30,7 @@ from motionsynth.data.segment import gait_cycles, windows
 from motionsynth.data.splits import holdout_subjects
 
 FORMAT = "motionsynth-prepared"
-VERSION = 1
+VERSION = 2  # 2: windows.npz holds each window's recording
 LABEL_FIELDS = ("action", "affect")
 
 
@@ -52,7 +52,10 @@ class PrepareOptions:
 
 @dataclass
 class PreparedData:
-    """A prepared data set in memory. ``windows`` is (N, W, J, 3) float32 canonical metres."""
+    """A prepared data set in memory. ``windows`` is (N, W, J, 3) float32 canonical metres;
+    ``recordings`` (N,) names the recording each window was cut from (its mirror included),
+    so splits can keep overlapping windows of one recording on one side; ``origin`` (N,) is
+    each window's index in the data set a :func:`subset` was taken from (None otherwise)."""
 
     windows: np.ndarray
     subjects: np.ndarray
@@ -62,6 +65,12 @@ class PreparedData:
     normaliser: Normaliser
     skeleton: Skeleton
     manifest: dict = field(default_factory=dict)
+    recordings: np.ndarray | None = None
+    origin: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.recordings is None:  # a version-1 folder: grouping by subject is stricter, never leakier
+            self.recordings = np.asarray(self.subjects)
 
     def select(self, split: str) -> np.ndarray:
         if split not in ("train", "test", "all"):
@@ -121,10 +130,18 @@ def segment_all(
         except DataError as error:
             skipped.append({"source": motion.source, "reason": str(error)})
             continue
+        name = f"{motion.subject}/{recording_name(motion)}#{number}"
         for piece in cut:  # windows() and gait_cycles() give every piece its own metadata dict
             piece.metadata["motion"] = number
+            piece.metadata["recording"] = name
         pieces.extend(cut)
     return pieces, skipped
+
+
+def recording_name(motion: Motion) -> str:
+    """A readable name for a recording: its file's name, or its labels for generated motions."""
+    source = Path(motion.source).stem if motion.source and motion.source != "synthetic" else ""
+    return source or "-".join(str(motion.labels.get(f, "")) for f in LABEL_FIELDS)
 
 
 def prepare(
@@ -172,6 +189,7 @@ def prepare(
         normaliser=normaliser,
         skeleton=skeleton,
         manifest=manifest,
+        recordings=np.array([p.metadata["recording"] for p in pieces]),
     )
 
 
@@ -197,6 +215,8 @@ def save_prepared(data: PreparedData, out: str | Path, *, overwrite: bool = Fals
             subjects=data.subjects,
             split=data.split,
             fps=data.fps,
+            recording=data.recordings,
+            **({} if data.origin is None else {"origin": data.origin}),
             **{f"label_{k}": v for k, v in data.labels.items()},
         )
         data.normaliser.save(folder / "normaliser.json")
@@ -219,8 +239,8 @@ def load_prepared(path: str | Path) -> PreparedData:
             arrays = {k: archive[k] for k in archive.files}
     except (OSError, ValueError) as error:
         raise MotionsynthError(f"{path}: prepared data set is unreadable ({error})") from None
-    if manifest.get("format") != FORMAT or manifest.get("version") != VERSION:
-        raise MotionsynthError(f"{path}: not a version-{VERSION} {FORMAT} folder")
+    if manifest.get("format") != FORMAT or manifest.get("version") not in (1, VERSION):
+        raise MotionsynthError(f"{path}: not a version-1 or -{VERSION} {FORMAT} folder")
     return PreparedData(
         windows=arrays["windows"],
         subjects=arrays["subjects"],
@@ -230,6 +250,8 @@ def load_prepared(path: str | Path) -> PreparedData:
         normaliser=Normaliser.load(needed[2]),
         skeleton=Skeleton.from_dict(manifest["skeleton"]),
         manifest=manifest,
+        recordings=arrays.get("recording"),
+        origin=arrays.get("origin"),
     )
 
 
@@ -269,6 +291,8 @@ def subset(data: PreparedData, keep: np.ndarray, test: np.ndarray | None = None,
         normaliser=Normaliser.fit(windows[split == "train"]),
         skeleton=data.skeleton,
         manifest=manifest,
+        recordings=data.recordings[keep],
+        origin=keep if data.origin is None else data.origin[keep],
     )
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from sklearn.model_selection import LeaveOneGroupOut, StratifiedKFold
+from sklearn.model_selection import LeaveOneGroupOut, StratifiedGroupKFold, StratifiedKFold
 
 from motionsynth.core.errors import DataError
 
@@ -32,6 +32,21 @@ def stratified_kfold(labels: Sequence[str], k: int = 10, seed: int = 0) -> Folds
         )
     folds = StratifiedKFold(n_splits=k, shuffle=True, random_state=seed)
     return list(folds.split(np.zeros(len(labels)), labels))
+
+
+def stratified_group_kfold(labels: Sequence[str], groups: Sequence[str], k: int = 10, seed: int = 0) -> Folds:
+    """Stratified k-fold of whole groups (e.g. recordings): no group on both sides of a fold,
+    class proportions as even as the groups allow (scikit-learn's StratifiedGroupKFold)."""
+    labels, groups = np.asarray(labels), np.asarray(groups)
+    per_class = {str(c): len(set(groups[labels == c].tolist())) for c in np.unique(labels)}
+    smallest = min(per_class, key=per_class.get)
+    if per_class[smallest] < k:
+        raise DataError(
+            f"stratified {k}-fold by recording needs at least {k} recordings of each class; "
+            f"{smallest!r} has {per_class[smallest]}"
+        )
+    folds = StratifiedGroupKFold(n_splits=k, shuffle=True, random_state=seed)
+    return list(folds.split(np.zeros(len(labels)), labels, groups))
 
 
 def subject_groups(subjects: Sequence[str], k: int = 5, seed: int = 0) -> Folds:

@@ -7,8 +7,9 @@ stacks many models into one network of grouped convolutions
 (:class:`~motionsynth.models.recognition.StackedMotionCNN`), runs it on a (models, batch, T, C)
 tensor and updates it with one Adam. (``torch.func.vmap`` over stacked parameters was tried
 first: 2.4x faster than one by one, against 3.9x for grouped convolutions, on 30 models.) Adam is elementwise
-and each model's loss depends on its own parameters only, so this is the same computation as
-:func:`train_sequential`, which exists to prove it (tests) and to time it (benchmarks).
+and each model's loss depends on its own parameters only, so this is the same computation (up to the
+order of floating-point sums) as :func:`train_sequential`, which exists to prove it (tests) and to time
+it (benchmarks).
 
 Every model's initial weights, input standardisation (its own training clips' per-channel mean
 and spread) and sequence of minibatches depend only on its :class:`Task`, never on which other

@@ -133,3 +133,55 @@ def bone_error_by_second(positions: np.ndarray, reference: np.ndarray, bones, fp
     lengths = bone_lengths(np.asarray(positions, np.float64), bones)
     error = np.abs(lengths - reference[:, None]) / reference[:, None]
     return np.array([error[:, s : s + step].mean() for s in range(0, lengths.shape[1] - step + 1, step)])
+
+
+def interval(values) -> dict:
+    """Mean and 1.96 * std (ddof 1) / sqrt(n) of repeated measurements."""
+    v = np.asarray(values, np.float64)
+    ci = float(1.96 * v.std(ddof=1) / np.sqrt(len(v))) if len(v) > 1 else 0.0
+    return {"mean": float(v.mean()), "ci95": ci, "n": len(v)}
+
+
+def set_statistics(sample, real: np.ndarray, y: np.ndarray, classes, repetitions: int) -> dict:
+    """FID against its same-size real-vs-real floor, recognition accuracy, diversity and
+    multimodality (pairs without replacement), each over ``repetitions`` new splits and pairs.
+
+    ``sample(rep)`` -> (features (N, D), predicted (N,)) of a generated set whose clip i
+    continues the seed of real clip i (the same set every time for a deterministic model);
+    ``real`` (N, D) are the real clips' features, ``y`` (N,) their class indices. Per-class FID
+    is given for classes with at least 8 clips."""
+    runs: dict[str, list] = {"fid": [], "fid_floor": [], "accuracy": [], "diversity": [], "diversity_real": [],
+                             "multimodality": [], "multimodality_real": []}  # fmt: skip
+    per_class: dict[str, dict[str, list]] = {c: {"fid": [], "fid_floor": []} for c in classes}
+    size = 0
+    for rep in range(repetitions):
+        rng = np.random.default_rng(rep)
+        g, predicted = sample(rep)
+        model, floor, size = split_fid(g, real, rng)
+        runs["fid"].append(model)
+        runs["fid_floor"].append(floor)
+        runs["accuracy"].append(float(np.mean(predicted == y)))
+        runs["diversity"].append(diversity(g, 200, rng))
+        runs["diversity_real"].append(diversity(real, 200, rng))
+        runs["multimodality"].append(multimodality(g, y, 20, rng))
+        runs["multimodality_real"].append(multimodality(real, y, 20, rng))
+        for i, c in enumerate(classes):
+            members = np.flatnonzero(y == i)
+            if len(members) >= 8:
+                model, floor, _ = split_fid(g[members], real[members], rng)
+                per_class[c]["fid"].append(model)
+                per_class[c]["fid_floor"].append(floor)
+    out = {k: interval(v) for k, v in runs.items()}
+    out["fid_over_floor"] = out["fid"]["mean"] / max(out["fid_floor"]["mean"], 1e-12)
+    out["diversity_over_real"] = out["diversity"]["mean"] / out["diversity_real"]["mean"]
+    out["multimodality_over_real"] = out["multimodality"]["mean"] / out["multimodality_real"]["mean"]
+    out["recognition_accuracy"] = out["accuracy"]["mean"]
+    out["fid_set_size"] = size
+    out["clips"] = int(len(real))
+    out["repetitions"] = repetitions
+    out["per_action"] = {
+        c: {"fid": interval(v["fid"]), "fid_floor": interval(v["fid_floor"]),
+            "fid_over_floor": float(np.mean(v["fid"]) / max(np.mean(v["fid_floor"]), 1e-12))}
+        for c, v in per_class.items() if v["fid"]
+    }  # fmt: skip
+    return out

@@ -1,5 +1,5 @@
 """Autoregressive generation of any length from a trained run."""
 
-from motionsynth.generation.synthesizer import Synthesizer
+from motionsynth.generation.synthesizer import Synthesizer, generate_for_windows
 
-__all__ = ["Synthesizer"]
+__all__ = ["Synthesizer", "generate_for_windows"]

@@ -155,3 +155,20 @@ class Synthesizer:
         return pose_sequences_to_motions(
             sequences, self.normaliser, self.skeleton, fps=fps, labels=labels, metadata=info
         )
+
+
+def generate_for_windows(synthesizer: Synthesizer, data, index: np.ndarray, seed: int = 0) -> np.ndarray:
+    """(len(index), W - P, J, 3) metres: each window's continuation of its first P frames,
+    conditioned on that window's labels (``data``: a PreparedData)."""
+    c = synthesizer.config.model
+    steps = -(-(data.windows.shape[1] - c.prior) // c.future)
+    spec = synthesizer.spec
+    pieces = []
+    for start in range(0, len(index), 1024):
+        idx = index[start : start + 1024]
+        seeds = synthesizer.normaliser.transform(data.windows[idx, : c.prior]).reshape(len(idx), c.prior, -1)
+        control = np.stack([spec.encode({f: str(data.labels[f][i]) for f in spec.fields}) for i in idx])
+        generated = synthesizer.continue_normalised(seeds, control, steps, seed=seed + start)
+        frames = data.windows.shape[1] - c.prior
+        pieces.append(synthesizer.normaliser.inverse(generated[:, :frames]).reshape(len(idx), frames, -1, 3))
+    return np.concatenate(pieces).astype(np.float32)

@@ -15,6 +15,7 @@ RUNS/00003-paper/
 from __future__ import annotations
 
 import json
+import os
 import re
 import time
 from collections import defaultdict
@@ -97,7 +98,21 @@ def _write_run_files(run: Path, session: Session, data_path: Path) -> None:
     write_bytes_atomic(run / "control.json", json.dumps(session.spec.to_dict(), indent=2).encode())
     manifest = session.data.manifest
     info = {k: manifest.get(k) for k in ("source", "data_source", "test_subjects", "counts", "options")}
-    write_bytes_atomic(run / "data.json", json.dumps({"prepared": str(data_path), **info}, indent=2).encode())
+    where = {
+        "prepared": os.path.relpath(Path(data_path).resolve(), run.resolve()),
+        "prepared_absolute": str(Path(data_path).resolve()),
+    }
+    write_bytes_atomic(run / "data.json", json.dumps({**where, **info}, indent=2).encode())
+
+
+def prepared_path(run: Path) -> Path:
+    """The run's training data: stored relative to the run (a moved tree still finds it), and
+    absolute (a run moved alone does); old runs stored the path as given."""
+    stored = json.loads((Path(run) / "data.json").read_text())
+    if "prepared_absolute" not in stored:
+        return Path(stored["prepared"])
+    relative = Path(run) / stored["prepared"]
+    return relative if (relative / "manifest.json").is_file() else Path(stored["prepared_absolute"])
 
 
 def _payload(session: Session, step: int) -> dict:
@@ -183,10 +198,11 @@ def resume(run: str | Path, *, iterations: int | None = None, progress: bool = T
     context = _context(config, alone)
     if config.train.threads:
         torch.set_num_threads(config.train.threads)
-    data_path = Path(json.loads((run / "data.json").read_text())["prepared"])
+    data_path = prepared_path(run)
     session = _session(config, data_path, context)
     payload = load_checkpoint(latest_checkpoint(run))
     session.trainer.load_state_dict(payload["trainer"])
+    _restore_random(session, payload["trainer"].get("ranks"))
     step = int(payload["step"])
     if context.main:
         _truncate_stats(run / "stats.jsonl", step)
@@ -260,8 +276,13 @@ def _loop(session: Session, run: Path, start: int, progress: bool) -> None:
                 clock, since = now, step
             if context.distributed and t.max_seconds:  # every rank stops at the same step: rank 0's clock decides
                 last = bool(_broadcast(last, context))
-            if context.main and (step % t.checkpoint_every == 0 or last):
-                save_checkpoint(_payload(session, step), run / "checkpoints" / f"checkpoint-{step}.pt")
+            saving = step % t.checkpoint_every == 0 or last
+            ranks = _gather_random(session) if saving else None  # every rank takes part
+            if context.main and saving:
+                payload = _payload(session, step)
+                if ranks:
+                    payload["trainer"]["ranks"] = ranks
+                save_checkpoint(payload, run / "checkpoints" / f"checkpoint-{step}.pt")
                 for old in checkpoints(run)[: -t.keep_checkpoints]:
                     old.unlink()
             if context.main and (step % t.sample_every == 0 or last):
@@ -293,6 +314,26 @@ class PlainProgress:
         remaining = elapsed * (1 - fraction) / fraction if 0 < fraction < 1 and not last else 0.0
         print(f"{self.label}: {min(fraction, 1.0):4.0%} (iteration {step}), {elapsed:.0f} s elapsed, "
               f"about {remaining:.0f} s to go", file=self.stream, flush=True)  # fmt: skip
+
+
+def _gather_random(session: Session) -> list[dict] | None:
+    """Every rank's random state (noise generator, torch's global), so that a resumed run
+    gives each rank its own noise again; None in a single process."""
+    context = session.context
+    if not (context.distributed and dist.is_initialized()):
+        return None
+    mine = {"random": session.trainer.random.get_state(), "torch_random": torch.get_rng_state()}
+    gathered = [None] * context.world
+    dist.all_gather_object(gathered, mine)
+    return gathered
+
+
+def _restore_random(session: Session, ranks: list[dict] | None) -> None:
+    """This rank's own random state from a checkpoint written by :func:`_gather_random`."""
+    rank = session.context.rank
+    if ranks and rank < len(ranks):
+        session.trainer.random.set_state(ranks[rank]["random"])
+        torch.set_rng_state(ranks[rank]["torch_random"])
 
 
 def _record_replicas(session: Session, run: Path) -> None:
@@ -372,6 +413,9 @@ def write_samples(session: Session, path: Path, step: int) -> None:
 def read_run(run: str | Path, step: int | None = None) -> tuple[Config, Normaliser, ControlSpec, Skeleton, dict]:
     """Everything generation needs from a run, from one checkpoint alone (default: the latest)."""
     path = latest_checkpoint(run) if step is None else Path(run) / "checkpoints" / f"checkpoint-{step}.pt"
+    if step is not None and not path.is_file():
+        kept = ", ".join(p.stem.removeprefix("checkpoint-") for p in checkpoints(Path(run))) or "none"
+        raise MotionsynthError(f"{run} has no checkpoint of iteration {step}; it keeps iterations {kept}")
     payload = load_checkpoint(path)
     config = Config.from_dict(payload["config"])
     normaliser = Normaliser(mean=payload["normaliser"]["mean"].numpy(), std=payload["normaliser"]["std"].numpy())

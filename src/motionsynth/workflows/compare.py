@@ -301,7 +301,7 @@ def _scores(stages: Stages, name: str, run: Path, prepared: PreparedData, evalua
     path = stages.out / "models" / name / "scores.json"
     if path.is_file():
         return json.loads(path.read_text())
-    from motionsynth.workflows.reproduce import generate_for_windows
+    from motionsynth.generation import generate_for_windows
 
     p = stages.preset
     synthesizer = Synthesizer.from_run(run)
@@ -313,8 +313,9 @@ def _scores(stages: Stages, name: str, run: Path, prepared: PreparedData, evalua
     g_features, g_predicted = evaluator.features(generated)
     r_features, _ = evaluator.features(real_clips)
     y = evaluator.labels(prepared.labels["action"][test])
-    statistics = _set_statistics(g_features, r_features, y, evaluator.classes, p.repetitions)
-    statistics["recognition_accuracy"] = float(np.mean(g_predicted == y))
+    statistics = quality.set_statistics(
+        lambda rep: (g_features, g_predicted), r_features, y, evaluator.classes, p.repetitions
+    )
     stages.say("      classification accuracy score (a classifier trained on generated clips only)")
     cas = _classification_accuracy_score(synthesizer, prepared, train_index, real_clips, y, evaluator, p)
     stages.say(f"      {p.rollout_seconds:g} s rollouts, {p.rollout_samples} per action")
@@ -339,53 +340,11 @@ def _scores(stages: Stages, name: str, run: Path, prepared: PreparedData, evalua
     return scores
 
 
-def _set_statistics(g: np.ndarray, r: np.ndarray, y: np.ndarray, classes, repetitions: int) -> dict:
-    runs: dict[str, list] = {"fid": [], "fid_floor": [], "diversity": [], "diversity_real": [],
-                             "multimodality": [], "multimodality_real": []}  # fmt: skip
-    per_class: dict[str, dict[str, list]] = {c: {"fid": [], "fid_floor": []} for c in classes}
-    size = 0
-    for rep in range(repetitions):
-        rng = np.random.default_rng(rep)
-        model, floor, size = quality.split_fid(g, r, rng)
-        runs["fid"].append(model)
-        runs["fid_floor"].append(floor)
-        runs["diversity"].append(quality.diversity(g, 200, rng))
-        runs["diversity_real"].append(quality.diversity(r, 200, rng))
-        runs["multimodality"].append(quality.multimodality(g, y, 20, rng))
-        runs["multimodality_real"].append(quality.multimodality(r, y, 20, rng))
-        for i, c in enumerate(classes):
-            members = np.flatnonzero(y == i)
-            if len(members) >= 8:
-                model, floor, _ = quality.split_fid(g[members], r[members], rng)
-                per_class[c]["fid"].append(model)
-                per_class[c]["fid_floor"].append(floor)
-    out = {k: _interval(v) for k, v in runs.items()}
-    out["fid_over_floor"] = out["fid"]["mean"] / max(out["fid_floor"]["mean"], 1e-12)
-    out["diversity_over_real"] = out["diversity"]["mean"] / out["diversity_real"]["mean"]
-    out["multimodality_over_real"] = out["multimodality"]["mean"] / out["multimodality_real"]["mean"]
-    out["fid_set_size"] = size
-    out["per_action"] = {
-        c: {"fid": _interval(v["fid"]), "fid_floor": _interval(v["fid_floor"]),
-            "fid_over_floor": float(np.mean(v["fid"]) / max(np.mean(v["fid_floor"]), 1e-12))}
-        for c, v in per_class.items() if v["fid"]
-    }  # fmt: skip
-    return out
-
-
-def _interval(values) -> dict:
-    v = np.asarray(values, np.float64)
-    return {
-        "mean": float(v.mean()),
-        "ci95": float(1.96 * v.std(ddof=1) / np.sqrt(len(v))) if len(v) > 1 else 0.0,
-        "n": len(v),
-    }
-
-
 def _classification_accuracy_score(synthesizer, prepared, train_index, real_clips, y, evaluator, p) -> dict:
     """Ravuri & Vinyals' score: a classifier trained only on clips generated from the training
     subjects' seeds (with their labels), tested on held-out real clips, over the accuracy of
     the same classifier trained on real clips (the evaluator's)."""
-    from motionsynth.workflows.reproduce import generate_for_windows
+    from motionsynth.generation import generate_for_windows
 
     clips = flat(generate_for_windows(synthesizer, prepared, train_index, seed=7))
     labels = evaluator.labels(prepared.labels["action"][train_index])

@@ -97,32 +97,19 @@ def scarcity_rows(results: dict) -> list[list[str]]:
 def standard_rows(results: dict) -> list[list[str]]:
     rows = []
     models = results["evaluation"]["models"]
-    first = next(iter(models.values()))["standard"]["real"]
+    first = next(iter(models.values()))["standard"]
 
     def ci(v):
         return f"{v['mean']:.3f} ± {v['ci95']:.3f}"
 
-    rows.append(
-        [
-            "real (floor: two disjoint halves)",
-            ci(first["fid_real_vs_real"]),
-            f"{first['accuracy']:.3f}",
-            ci(first["diversity"]),
-            ci(first["multimodality"]),
-        ]
-    )
+    rows.append(["real (floor: disjoint halves of the same size)", ci(first["fid_floor"]), "1",
+                 f"{first['evaluator']['accuracy_on_held_out_real']:.3f}", ci(first["diversity_real"]),
+                 ci(first["multimodality_real"])])  # fmt: skip
     for key, entry in models.items():
-        g = entry["standard"]["generated"]
-        rows.append(
-            [
-                results["models"][key]["name"],
-                ci(g["fid"]),
-                ci(g["accuracy"]),
-                ci(g["diversity"]),
-                ci(g["multimodality"]),
-            ]
-        )
-    return rows  # fmt: skip
+        g = entry["standard"]
+        rows.append([results["models"][key]["name"], ci(g["fid"]), f"{g['fid_over_floor']:.1f}", ci(g["accuracy"]),
+                     ci(g["diversity"]), ci(g["multimodality"])])  # fmt: skip
+    return rows
 
 
 def motion_rows(results: dict) -> list[list[str]]:
@@ -153,17 +140,23 @@ def _figures(out: Path, results: dict) -> dict:
     figures.mkdir(exist_ok=True)
     written = {}
     models = results["evaluation"]["models"]
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    truth = next(iter(models.values()))["curves"]["mean_angle_truth_deg"]
-    top.plot(truth, "k-", label="ground truth")
-    for key, entry in models.items():
-        top.plot(entry["curves"]["mean_angle_generated_deg"], label=results["models"][key]["name"])
-        bottom.plot(entry["curves"]["angle_error_deg"], label=results["models"][key]["name"])
-    top.set_ylabel("mean joint angle (deg)")
-    bottom.set_ylabel("mean |angle error| (deg)")
-    bottom.set_xlabel("generated frame")
-    top.legend(fontsize=8)
-    top.set_title("Fig. 6: mean angle over the generation horizon")
+    actions = list(next(iter(models.values()))["curves"])
+    fig, axes = plt.subplots(2, len(actions), figsize=(3.2 * len(actions), 6), sharex="col", squeeze=False)
+    for column, action in enumerate(actions):
+        top, bottom = axes[0, column], axes[1, column]
+        curves = next(iter(models.values()))["curves"][action]
+        seconds = np.asarray(curves["seconds"][: curves["angle_frames"]])
+        top.plot(seconds, curves["mean_angle_truth_deg"], "k-", label="ground truth")
+        for key, entry in models.items():
+            c = entry["curves"][action]
+            top.plot(seconds, c["mean_angle_generated_deg"], label=results["models"][key]["name"])
+            bottom.plot(seconds, c["angle_error_deg"], label=results["models"][key]["name"])
+        top.set_title(f"{action} ({curves['fps']:.0f} fps)", fontsize=9)
+        bottom.set_xlabel("seconds after the seed")
+    axes[0, 0].set_ylabel("mean joint angle (deg)")
+    axes[1, 0].set_ylabel("mean |angle error| (deg)")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle("Fig. 6: mean angle over the generation horizon, per action")
     fig.tight_layout()
     fig.savefig(figures / "fig6-angles.png", dpi=110)
     plt.close(fig)
@@ -176,7 +169,7 @@ def _figures(out: Path, results: dict) -> dict:
             tag = f"@{round(fraction * 100)}%"
             subjects = block["sets"][f"real{tag}"]["folds"]
             x = np.arange(len(subjects))
-            names = [f"real{tag}"] + [f"real+{k}{tag}" for k in results["models"]]
+            names = [f"real{tag}"] + [f"real+{k}{tag}" for k in results["models"] if f"real+{k}{tag}" in block["sets"]]
             width = 0.8 / len(names)
             for i, name in enumerate(names):
                 ax.bar(
@@ -194,6 +187,18 @@ def _figures(out: Path, results: dict) -> dict:
         plt.close(fig)
         written["fig7"] = "figures/fig7-scarcity.png"
     return written  # fmt: skip
+
+
+def _scarcity_protocol(results: dict) -> str:
+    n = len(results["classification"]["loso"]["folds"]) if "loso" in results["classification"] else 0
+    if results.get("scarcity_generators", "full") == "subset":
+        return (f"Protocol: the generators that augment a scarce training set were trained only on real windows "
+                f"that set contains (one per generator fold and fraction), so real + synthetic carries no real "
+                f"information the real-only classifier was denied. n = {n} test subjects per test.")  # fmt: skip
+    return (f"Protocol: **the first version's shortcut** (--scarcity-generators full): the generators that augment a "
+            f"scarce training set were trained on all of the fold's real data, so real + synthetic carries real "
+            f"information the real-only classifier was denied; gains are not evidence for synthetic data. "
+            f"n = {n} test subjects per test.")  # fmt: skip
 
 
 def blocks(results: dict, figures: dict) -> list:
@@ -233,6 +238,7 @@ def blocks(results: dict, figures: dict) -> list:
     b.append(
         ("h2", "Data scarcity (LOSO): mean per-subject macro F1, paired Wilcoxon signed-rank test over test subjects")
     )
+    b.append(("p", _scarcity_protocol(results)))
     b.append(
         (
             "table",
@@ -248,20 +254,26 @@ def blocks(results: dict, figures: dict) -> list:
         (
             "p",
             f"Seeds: every window of the held-out subjects of LOSO generator fold 0 ({', '.join(seeds)}); "
-            "curves over the first 70 generated frames against the ground-truth continuation.",
+            "curves per action over the first 2.33 s (the paper's 70 frames at 30 fps; walking's gait cycles are "
+            "resampled to 125 frames, so fewer seconds fit) against the ground-truth continuation, in seconds.",
         )
     )
     if "fig6" in figures:
         b.append(("img", figures["fig6"], "Fig. 6: mean angle and angle error"))
-    b.append(("h2", "Standard metrics (recognition network trained on real motions; mean ± 1.96 std / sqrt(n))"))
+    b.append(("h2", "Standard metrics (recognition evaluator trained on real motions; mean ± 1.96 std / sqrt(n))"))
+    first = next(iter(results["evaluation"]["models"].values()))["standard"]
     b.append(
         (
             "p",
-            f"{results['preset']['repetitions']} repetitions; FID on the recognition network's penultimate features; "
-            "diversity over 200 random pairs, multimodality over 20 same-class pairs per class.",
+            f"{first['repetitions']} repetitions over {first['clips']} held-out real clips and their generated "
+            f"continuations. FID: the real clips split at random into halves A and B of {first['fid_set_size']} each; "
+            "floor = FID(A, B), model = FID(continuations of A's seeds, B), so both have the same sample size. "
+            "Diversity from 200 pairs and multimodality from 20 same-class pairs per class, drawn without "
+            "replacement. The evaluator is trained once on the real windows outside LOSO generator fold 0 (cached "
+            f"by data hash); its accuracy on the held-out real clips is {first['evaluator']['accuracy_on_held_out_real']:.3f}.",
         )
     )
-    b.append(("table", ["", "FID", "accuracy", "diversity", "multimodality"], standard_rows(results)))
+    b.append(("table", ["", "FID", "FID / floor", "accuracy", "diversity", "multimodality"], standard_rows(results)))
     b.append(("h2", "Motion metrics against the ground-truth continuation (per action)"))
     b.append(
         (
@@ -290,7 +302,7 @@ def blocks(results: dict, figures: dict) -> list:
             "p",
             f"Timings (this session): {timings}. Generator folds: K = {results['preset']['generator_folds']}"
             f"{' (strict: one per test fold)' if results['strict_generator_folds'] else ''}; a generator that augments a fold "
-            "never saw its test windows. Classifier seeds are fixed per fold and training set; every setting is in results.json.",
+            "never trained on a recording of its test windows (k-fold folds hold whole recordings). Classifier seeds are fixed per fold and training set; every setting is in results.json.",
         )
     )
     b.append(
