@@ -254,3 +254,25 @@ def test_cli_dry_run_and_bad_input(prepared, tmp_path):
     )
     assert result.returncode == 2 and "unknown label field 'style'" in result.stderr
     assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(
+    "setting, message",
+    [
+        ("train.beta1=1.5", "train.beta1 (Adam) must be in [0, 1)"),
+        ("train.threads=-2", "train.threads must be 0"),
+        ("train.device='cuda:x'", "train.device must be auto, cpu, cuda, mps or cuda:N"),
+        ("model.future=10", "model.future (10) must equal model.prior (25)"),
+        ("model.skeleton='hand'", "model.skeleton must be one of bml15"),
+        ("model.kind='lstm' model.prior=150", "exceed the prepared windows' 125 frames"),  # needs the data
+        ("data.control=['colour']", "unknown label field 'colour'"),
+    ],
+)
+def test_dry_run_catches_what_training_would_trip_on(prepared, tmp_path, capsys, setting, message):
+    from motionsynth.cli.main import main
+
+    sets = [arg for item in setting.split() for arg in ("--set", item)]
+    code = main(["train", "--config", "smoke", "--data", str(prepared), *sets, "--dry-run"])
+    err = capsys.readouterr().err
+    assert code == 2 and message in err and "Traceback" not in err, err
+    assert main(["train", "--config", "smoke", "--data", str(prepared), "--dry-run"]) == 0  # the same, valid

@@ -31,7 +31,11 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="override a config key, e.g. train.iterations=100 (repeatable)",
     )
     parser.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue this run from its latest checkpoint")
-    parser.add_argument("--dry-run", action="store_true", help="print the resolved config and exit")
+    parser.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="check the config (against --data when given) and print it, without training",
+    )
     parser.set_defaults(handler=run_train)
 
 
@@ -53,7 +57,12 @@ def run_train(args: argparse.Namespace) -> int:
         print(f"resumed and finished {run}")
         return 0
     config = Config.from_toml(args.config, args.overrides)
-    if args.dry_run:
+    if args.dry_run:  # every check training would make before its first iteration, without training
+        if args.data is not None:
+            from motionsynth.data.prepare import load_prepared
+            from motionsynth.training.run import fit_to_data
+
+            config = fit_to_data(config, load_prepared(args.data))[0]
         print(config.to_json())
         return 0
     if args.data is None:

@@ -26,7 +26,7 @@ import torch
 import torch.nn.functional as F
 from tqdm.auto import tqdm
 
-from motionsynth.core.errors import DataError
+from motionsynth.core.errors import ConfigError, DataError
 from motionsynth.models import MotionCNN
 from motionsynth.models.recognition import StackedMotionCNN
 
@@ -41,6 +41,15 @@ class ClassifierConfig:
     hidden: int = 48
     features: int = 64
     chunk: int = 64  # models trained together at most (memory bound)
+
+    def __post_init__(self) -> None:
+        for name in ("steps", "batch_size", "hidden", "features", "chunk"):
+            if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
+                raise ConfigError(
+                    f"classifier.{name} must be a whole number of at least 1, got {getattr(self, name)!r}"
+                )
+        if not self.lr > 0:
+            raise ConfigError(f"classifier.lr must be positive, got {self.lr!r}")
 
 
 @dataclass(frozen=True)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 
 from motionsynth.core.errors import ConfigError
+from motionsynth.core.skeleton import SKELETONS
 
 KINDS = ("attention", "kinematic", "lstm")
 
@@ -47,6 +48,8 @@ class ModelConfig:
             value = getattr(self, f.name)
             if isinstance(value, int) and not isinstance(value, bool) and f.name != "noise" and value < 1:
                 raise ConfigError(f"model.{f.name} must be at least 1, got {value}")
+        if self.skeleton not in SKELETONS:
+            raise ConfigError(f"model.skeleton must be one of {', '.join(SKELETONS)}, got {self.skeleton!r}")
         if self.kinematic_output not in ("offset", "velocity"):
             raise ConfigError(f"model.kinematic_output must be 'offset' or 'velocity', got {self.kinematic_output!r}")
         if not 0.0 <= self.smoothing <= 10.0:

@@ -8,6 +8,7 @@ config is written to the run folder and embedded in every checkpoint.
 from __future__ import annotations
 
 import json
+import re
 import sys
 from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
 from importlib import resources
@@ -95,6 +96,13 @@ class TrainConfig:
         for name in ("replay", "mirror"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ConfigError(f"train.{name} must be in [0, 1], got {getattr(self, name)}")
+        for name in ("beta1", "beta2"):
+            if not 0.0 <= getattr(self, name) < 1.0:
+                raise ConfigError(f"train.{name} (Adam) must be in [0, 1), got {getattr(self, name)}")
+        if self.threads < 0:
+            raise ConfigError(f"train.threads must be 0 (torch's default) or more, got {self.threads}")
+        if self.device not in ("auto", "cpu", "cuda", "mps") and not re.fullmatch(r"cuda:\d+", self.device):
+            raise ConfigError(f"train.device must be auto, cpu, cuda, mps or cuda:N, got {self.device!r}")
 
 
 @dataclass(frozen=True)
@@ -129,6 +137,19 @@ class Config:
         for item in overrides:
             _apply_override(data, item)
         return cls.from_dict(data)
+
+    def __post_init__(self) -> None:
+        m, t = self.model, self.train
+        if m.kind != "lstm" and t.algorithm == "paper" and t.n_generator > 1 and m.future != m.prior:
+            raise ConfigError(
+                f"model.future ({m.future}) must equal model.prior ({m.prior}) for train.algorithm 'paper': "
+                "Algorithm 1 feeds the generator's output back to it as the next seed (train.n_generator > 1)"
+            )
+        if m.kind != "lstm" and t.algorithm == "rollout" and t.replay > 0 and t.rollout_chunks * m.future < m.prior:
+            raise ConfigError(
+                f"train.rollout_chunks x model.future ({t.rollout_chunks} x {m.future}) must be at least model.prior "
+                f"({m.prior}): replayed seeds are the last prior frames of a rollout (or set train.replay=0)"
+            )
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -64,8 +64,10 @@ def new_run_dir(root: Path, name: str) -> Path:
     return run
 
 
-def _session(config: Config, data_path: Path, context: Context) -> Session:
-    data = load_prepared(data_path)
+def fit_to_data(config: Config, data: PreparedData) -> tuple[Config, ControlSpec, int]:
+    """The config with the data's shapes filled in, its control spec and the future frames a
+    training pair needs; what the data cannot give is a :class:`ConfigError` (``--dry-run``
+    with ``--data`` calls this too)."""
     spec = data.control_spec(config.data.control)
     config = config.with_data_shape(channels=data.windows.shape[2] * 3, control=spec.size)
     rollout_training = config.model.kind != "lstm" and config.train.algorithm == "rollout"
@@ -75,6 +77,17 @@ def _session(config: Config, data_path: Path, context: Context) -> Session:
             f"model.prior + future frames ({config.model.prior} + {future}) exceed the prepared windows' "
             f"{data.windows.shape[1]} frames; prepare longer windows or lower train.rollout_chunks"
         )
+    if config.model.kind == "kinematic" and data.skeleton.name != config.model.skeleton:
+        raise ConfigError(
+            f"model.skeleton is {config.model.skeleton!r} but the data's skeleton is {data.skeleton.name!r}"
+        )
+    return config, spec, future
+
+
+def _session(config: Config, data_path: Path, context: Context) -> Session:
+    data = load_prepared(data_path)
+    config, spec, future = fit_to_data(config, data)
+    rollout_training = config.model.kind != "lstm" and config.train.algorithm == "rollout"
     source = PairSource(
         data, spec, split="train", prior=config.model.prior, future=future,
         pair_stride=config.data.pair_stride, device=context.device,

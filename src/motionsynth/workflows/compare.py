@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from importlib import resources
 from pathlib import Path
 
@@ -81,9 +81,13 @@ def presets() -> dict[str, ComparePreset]:
     out = {}
     for name, table in raw.items():
         table = dict(table)
-        models = {k: (v["config"], tuple(v.get("set", ()))) for k, v in table.pop("models").items()}
-        classifier = ClassifierConfig(**table.pop("classifier"))
-        out[name] = ComparePreset(name=name, classifier=classifier, models=models, **table)
+        try:
+            models = {k: (v["config"], tuple(v.get("set", ()))) for k, v in table.pop("models").items()}
+            classifier = ClassifierConfig(**table.pop("classifier"))
+            out[name] = ComparePreset(name=name, classifier=classifier, models=models, **table)
+        except (KeyError, TypeError) as error:
+            known = ", ".join(f.name for f in fields(ComparePreset))
+            raise ConfigError(f"configs/compare.toml [{name}]: {error} (keys: {known})") from None
     return out
 
 
