@@ -93,6 +93,45 @@ def test_no_classifier_or_generator_saw_a_test_recording(smoke):
             assert abs(size / full - fraction) < 0.03, (name, size, full)
 
 
+def test_a_reported_f1_is_what_its_classifier_scores(smoke):
+    """Retrain one LOSO scarcity task alone from what is on disk (its real and synthetic
+    training windows, its test windows, its seed) and get the F1 the report gives it."""
+    import zlib
+
+    from motionsynth.evaluation.classify import (
+        ClassifierConfig,
+        Pool,
+        Task,
+        class_indices,
+        flat_clips,
+        train_sequential,
+    )
+    from motionsynth.evaluation.protocols import f1_per_class
+
+    out, results = smoke
+    data = load_prepared(out / "data" / "prepared")
+    block = results["classification"]["loso"]
+    with np.load(out / "classify" / "loso-tasks.npz") as tasks:
+        i = next(
+            i for i in range(int(tasks["count"])) if str(tasks[f"name_{i}"]).startswith("loso/real+attention@10%/")
+        )
+        name, real, seeded = str(tasks[f"name_{i}"]), tasks[f"real_{i}"], tasks[f"seeded_{i}"]
+        test, generator = tasks[f"test_{i}"], str(tasks[f"generator_{i}"])
+    assert generator.startswith("generators/loso@10%/attention/") and set(seeded) == set(real)
+    with np.load(out / generator / "synthetic.npz") as archive:
+        synthetic = archive["clips"]
+    classes, y = class_indices(data.labels["action"])
+    n, prior = len(data.windows), data.windows.shape[1] - synthetic.shape[1]
+    pool = Pool(np.concatenate([flat_clips(data.windows[:, prior:]), flat_clips(synthetic)]), np.tile(y, 2), classes)
+    fold = name.split("/")[-1]
+    seed = zlib.crc32(f"real+attention@10%/{[f['name'] for f in block['folds']].index(fold)}".encode())
+    (predicted,) = train_sequential(pool, [Task(name, np.concatenate([real, seeded + n]), test, seed)],
+                                    ClassifierConfig(**block["classifier"]))  # fmt: skip
+    entry = block["sets"]["real+attention@10%"]
+    reported = entry["per_fold_f1"][entry["folds"].index(fold)]
+    np.testing.assert_allclose(f1_per_class(y[test], predicted, len(classes)), reported, atol=0.02)
+
+
 def test_a_leaking_split_is_found_on_disk(tmp_path, monkeypatch):
     """The check above, against a deliberately broken k-fold (windows, not recordings)."""
     from motionsynth.workflows.reproduce import generators
