@@ -17,15 +17,19 @@ def is_synthetic_spec(text: str) -> bool:
     return text == "synthetic" or text.startswith(SYNTHETIC_PREFIX)
 
 
-def load(path: str | Path, skeleton: str | None = None, *, unit_scale: float | None = None) -> Motion:
-    """One motion from a PTD, BVH or single-motion NPZ file.
+def load(
+    path: str | Path, skeleton: str | None = None, *, unit_scale: float | None = None, asf: str | Path | None = None
+) -> Motion:
+    """One motion from a PTD, BVH, AMC or single-motion NPZ file.
 
     Args:
         skeleton: None keeps the file's skeleton; ``"bml15"`` maps it onto the library's
             15 joints (docs/formats.md lists the joint map).
-        unit_scale: BVH only: metres per file unit (None infers it from stature).
+        unit_scale: BVH and AMC: metres per file unit (BVH: None infers it from stature; AMC:
+            None reads the ASF's units).
+        asf: AMC only: its skeleton file (default: ``<subject>.asf`` or the only ASF beside it).
     """
-    motions = read_file(path, skeleton, unit_scale=unit_scale)
+    motions = read_file(path, skeleton, unit_scale=unit_scale, asf=asf)
     if len(motions) != 1:
         raise MotionsynthError(f"{path} holds {len(motions)} motions; use load_many")
     return motions[0]

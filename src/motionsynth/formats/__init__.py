@@ -1,4 +1,4 @@
-"""File formats, chosen by suffix through one registry: PTD, BVH, NPZ.
+"""File formats, chosen by suffix through one registry: PTD, BVH, ASF/AMC (read), NPZ.
 
 Readers convert units and axes at the edge and return :class:`~motionsynth.core.Motion` in
 metres, Z up (docs/conventions.md).
@@ -13,6 +13,7 @@ from pathlib import Path
 from motionsynth.core.errors import MotionFormatError, MotionsynthError
 from motionsynth.core.motion import Motion
 from motionsynth.core.skeleton import get_skeleton
+from motionsynth.formats.asfamc import read_amc
 from motionsynth.formats.bvh import read_bvh
 from motionsynth.formats.jointmap import map_to_bml15
 from motionsynth.formats.npz import read_npz, write_npz
@@ -37,6 +38,7 @@ def _write_one_ptd(motions: list[Motion], path: Path) -> None:
 FORMATS: dict[str, Format] = {
     ".ptd": Format("PTD (Body Movement Library)", lambda p: [read_ptd(p)], _write_one_ptd),
     ".bvh": Format("BVH (Biovision hierarchy)", lambda p: [read_bvh(p)], None),
+    ".amc": Format("AMC (Acclaim motion, skeleton from the ASF beside it)", lambda p: [read_amc(p)], None),
     ".npz": Format("motionsynth NPZ", read_npz, write_npz),
 }
 
@@ -58,8 +60,11 @@ def _to_skeleton(motion: Motion, skeleton: str | None) -> Motion:
     return map_to_bml15(motion)
 
 
-def read_file(path: str | Path, skeleton: str | None = None, *, unit_scale: float | None = None) -> list[Motion]:
-    """All motions in one file; ``skeleton="bml15"`` maps other skeletons onto the library's."""
+def read_file(
+    path: str | Path, skeleton: str | None = None, *, unit_scale: float | None = None, asf: str | Path | None = None
+) -> list[Motion]:
+    """All motions in one file; ``skeleton="bml15"`` maps other skeletons onto the library's;
+    ``asf``: the skeleton of an AMC file (default: the ASF beside it)."""
     path = Path(path)
     if not path.exists():
         raise MotionsynthError(f"{path} does not exist")
@@ -68,6 +73,8 @@ def read_file(path: str | Path, skeleton: str | None = None, *, unit_scale: floa
     fmt = format_for(path)
     if unit_scale is not None and path.suffix.lower() == ".bvh":
         motions = [read_bvh(path, unit_scale=unit_scale)]
+    elif path.suffix.lower() == ".amc" and (asf is not None or unit_scale is not None):
+        motions = [read_amc(path, asf=asf, unit_scale=unit_scale)]
     else:
         motions = fmt.read(path)
     return [_to_skeleton(m, skeleton) for m in motions]

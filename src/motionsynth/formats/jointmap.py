@@ -1,4 +1,4 @@
-"""Mapping skeletons of common BVH rigs (CMU, Mixamo, SMPL-style names) onto bml15.
+"""Mapping skeletons of common rigs (CMU's BVH and ASF, Mixamo, SMPL-style names) onto bml15.
 
 Each bml15 joint lists candidate source names in priority order, compared after
 normalisation (lower case, a ``prefix:`` such as ``mixamorig:`` dropped, and ``_ - . space``
@@ -15,12 +15,12 @@ from motionsynth.core.errors import LabelError
 from motionsynth.core.motion import Motion
 from motionsynth.core.skeleton import BML15
 
-_SIDE = {
-    "shoulder": ("{s}arm", "{s}upperarm", "{s}shoulder"),
-    "elbow": ("{s}forearm", "{s}lowerarm", "{s}elbow"),
+_SIDE = {  # the last names are CMU's ASF bones, each a joint at its start (formats/asfamc.py)
+    "shoulder": ("{s}arm", "{s}upperarm", "{s}shoulder", "{s}humerus"),
+    "elbow": ("{s}forearm", "{s}lowerarm", "{s}elbow", "{s}radius"),
     "wrist": ("{s}hand", "{s}wrist"),
-    "hip": ("{s}upleg", "{s}upperleg", "{s}thigh", "{s}hip"),
-    "knee": ("{s}leg", "{s}lowerleg", "{s}shin", "{s}knee"),
+    "hip": ("{s}upleg", "{s}upperleg", "{s}thigh", "{s}hip", "{s}femur"),
+    "knee": ("{s}leg", "{s}lowerleg", "{s}shin", "{s}knee", "{s}tibia"),
     "ankle": ("{s}foot", "{s}ankle"),
 }
 
@@ -28,7 +28,7 @@ _SIDE = {
 def _candidates() -> dict[str, tuple[str, ...]]:
     table: dict[str, tuple[str, ...]] = {
         "head": ("head",),
-        "neck": ("neck", "neck1", "spine3"),
+        "neck": ("neck", "neck1", "spine3", "lowerneck"),
         "pelvis": ("hips", "pelvis", "hip", "root"),
     }
     for side, prefixes in (("left", ("left", "l")), ("right", ("right", "r"))):
