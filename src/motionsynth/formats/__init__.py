@@ -1,4 +1,4 @@
-"""File formats, chosen by suffix through one registry: PTD, BVH, ASF/AMC (read), NPZ.
+"""File formats, chosen by suffix through one registry: PTD, BVH, ASF/AMC (read), CSV, NPZ.
 
 Readers convert units and axes at the edge and return :class:`~motionsynth.core.Motion` in
 metres, Z up (docs/conventions.md).
@@ -15,6 +15,7 @@ from motionsynth.core.motion import Motion
 from motionsynth.core.skeleton import get_skeleton
 from motionsynth.formats.asfamc import read_amc
 from motionsynth.formats.bvh import read_bvh
+from motionsynth.formats.csvtable import read_csv, write_csv
 from motionsynth.formats.jointmap import map_to_bml15
 from motionsynth.formats.npz import read_npz, write_npz
 from motionsynth.formats.ptd import read_ptd, write_ptd
@@ -27,18 +28,24 @@ class Format:
     write: Callable[[list[Motion], Path], None] | None
 
 
-def _write_one_ptd(motions: list[Motion], path: Path) -> None:
-    if len(motions) != 1:
-        raise MotionsynthError(
-            f"{path}: a PTD file holds one motion, got {len(motions)}; save them as .npz or one file each"
-        )
-    write_ptd(motions[0], path)
+def _one(write, kind: str):
+    """A writer of one motion per file."""
+
+    def write_one(motions: list[Motion], path: Path) -> None:
+        if len(motions) != 1:
+            raise MotionsynthError(
+                f"{path}: a {kind} file holds one motion, got {len(motions)}; save them as .npz or one file each"
+            )
+        write(motions[0], path)
+
+    return write_one
 
 
 FORMATS: dict[str, Format] = {
-    ".ptd": Format("PTD (Body Movement Library)", lambda p: [read_ptd(p)], _write_one_ptd),
+    ".ptd": Format("PTD (Body Movement Library)", lambda p: [read_ptd(p)], _one(write_ptd, "PTD")),
     ".bvh": Format("BVH (Biovision hierarchy)", lambda p: [read_bvh(p)], None),
     ".amc": Format("AMC (Acclaim motion, skeleton from the ASF beside it)", lambda p: [read_amc(p)], None),
+    ".csv": Format("CSV table (frame, time_s, <joint>_x, ...)", lambda p: [read_csv(p)], _one(write_csv, "CSV")),
     ".npz": Format("motionsynth NPZ", read_npz, write_npz),
 }
 
