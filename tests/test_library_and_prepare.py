@@ -122,3 +122,20 @@ def test_prepared_folder_is_written_atomically(tmp_path, monkeypatch):
     again = load_prepared(save_prepared(data, tmp_path / "prepared"))  # nothing in the way of a retry
     np.testing.assert_array_equal(again.windows, data.windows)
     np.testing.assert_array_equal(again.recordings, data.recordings)
+
+
+def test_prepare_and_info_say_what_was_left_out_and_why(tmp_path, capsys):
+    from motionsynth.cli.main import main
+
+    motions = write_tree(tmp_path / "lib")
+    folder = tmp_path / "lib" / f"{motions[0].subject}_pt"
+    for rep, frames in ((2, 100), (3, 150)):  # 100 and 150 frames at 60 Hz: 50 and 75 frames at 30 Hz
+        short = motions[0].with_positions(motions[0].positions[:frames], gaps=None)
+        (folder / f"{motions[0].subject}_knock_nu_{rep}_fin.ptd").write_bytes(format_ptd(short))
+    (folder / f"{motions[0].subject}_knock_nu_4_fin.ptd").write_text("1\n1 2 3\n")
+    assert main(["data", "prepare", str(tmp_path / "lib"), "--out", str(tmp_path / "p")]) == 0
+    out = capsys.readouterr().out
+    assert ('left out 3 of 8 motions: 2 x "N frames is too short for a N-frame window"; 1 x "unreadable: FILE, '
+            'line N: expected N numbers (N joints x N), found N" (reasons per file: ') in out, out  # fmt: skip
+    assert main(["data", "info", str(tmp_path / "lib")]) == 0
+    assert 'left out 1 of 8 motions: 1 x "unreadable: FILE, line N' in capsys.readouterr().out

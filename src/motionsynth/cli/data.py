@@ -128,7 +128,7 @@ def _filter(motions: list, subjects=None, actions=None, affects=None) -> list:
 
 
 def run_info(args: argparse.Namespace) -> int:
-    from motionsynth.data.library import summarise
+    from motionsynth.data.library import left_out, summarise
 
     motions, skipped, notes = _scan(args.path)
     summary = {"path": args.path, **summarise(motions, skipped, notes)}
@@ -146,6 +146,9 @@ def run_info(args: argparse.Namespace) -> int:
         print(f"  {field}: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
     if summary["subjects"]:
         print("  subjects: " + " ".join(summary["subjects"]))
+    if summary["skipped"]:
+        total = summary["motions"] + len(summary["skipped"])
+        print("  " + left_out([item["reason"] for item in summary["skipped"]], total))
     for item in summary["skipped"]:
         print(f"  skipped {item['file']}: {item['reason']}")
     for item in summary["notes"]:
@@ -154,6 +157,7 @@ def run_info(args: argparse.Namespace) -> int:
 
 
 def run_prepare(args: argparse.Namespace) -> int:
+    from motionsynth.data.library import left_out
     from motionsynth.data.prepare import PrepareOptions, prepare, save_prepared
 
     options = PrepareOptions(
@@ -177,6 +181,10 @@ def run_prepare(args: argparse.Namespace) -> int:
         f"(train {counts['train']['windows']} from {counts['train']['subjects']} subjects, "
         f"test {counts['test']['windows']} from {counts['test']['subjects']} subjects)"
     )
+    dropped = data.manifest["skipped"]
+    if dropped:
+        total = len(motions) + len(skipped)
+        print(left_out([item["reason"] for item in dropped], total) + f" (reasons per file: {args.out}/manifest.json)")
     if data.manifest["data_source"] == "synthetic":
         print("note: prepared from SYNTHETIC motions (motionsynth's built-in library)")
     return 0

@@ -6,6 +6,7 @@ folder of the same files works too. Every file that is not returned is listed wi
 
 from __future__ import annotations
 
+import re
 import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -120,6 +121,22 @@ def _read_one(path: Path, min_seconds: float, scan: LibraryScan, synthetic: bool
         scan.skipped.append((str(path), f"too short ({motion.duration:.2f} s < {min_seconds:g} s)"))
     else:
         scan.motions.append(motion)
+
+
+def left_out(reasons: list[str], total: int) -> str:
+    """One line: how many of ``total`` motions were left out, grouped by reason, e.g. ``left out
+    168 of 192 motions: 160 x "N frames is too short for a N-frame window"; 8 x "no affect
+    label"`` (numbers become N and file names go, so alike reasons group); "" if none."""
+    if not reasons:
+        return ""
+    kinds: dict[str, int] = {}
+    for reason in reasons:
+        kind = re.sub(r"^[^:]*\.(ptd|bvh|amc|csv|npz)(\[\d+\])?: ", "", reason, flags=re.IGNORECASE)
+        kind = re.sub(r"\S*/[^\s,:]+", "FILE", kind)  # paths inside the reason
+        kind = re.sub(r"\d+(\.\d+)?", "N", kind)
+        kinds[kind] = kinds.get(kind, 0) + 1
+    groups = "; ".join(f'{n} x "{k}"' for k, n in sorted(kinds.items(), key=lambda item: -item[1]))
+    return f"left out {len(reasons)} of {total} motions: {groups}"
 
 
 def summarise(motions: list[Motion], skipped: list[tuple[str, str]] = (), notes: list[tuple[str, str]] = ()) -> dict:
