@@ -81,7 +81,8 @@ def test_bad_input_is_one_line(tmp_path):
     assert not (tmp_path / "y").exists()
     (tmp_path / "file.npz").write_bytes(b"x")
     result = cli("compare", "--preset", "smoke", "--out", str(tmp_path / "w"), "--data", str(tmp_path / "file.npz"))
-    assert result.returncode == 2 and "is not a folder" in result.stderr and not (tmp_path / "w").exists()
+    assert result.returncode == 2 and "file.npz" in result.stderr and "Traceback" not in result.stderr
+    assert not (tmp_path / "w").exists()  # unreadable data leave nothing behind
     result = cli("compare", "--preset", "smoke", "--out", str(tmp_path / "v"), "--set", "improved=3")
     assert result.returncode == 2 and "MODEL:key=value" in result.stderr and "Traceback" not in result.stderr
     result = cli("compare", "--preset", "huge", "--out", str(tmp_path / "z"))

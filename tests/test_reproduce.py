@@ -17,7 +17,7 @@ from motionsynth.data.prepare import load_prepared
 from motionsynth.data.synthetic.library import cache_dir
 from motionsynth.training.checkpoint import checkpoints
 from motionsynth.workflows.reproduce import PRESETS, evaluate_run, reproduce, with_preset
-from tests.helpers import free_port
+from tests.helpers import free_port, recording
 
 PAPER_ROWS = ("real", "real + Attention WGAN-GP", "real + LSTM", "Attention WGAN-GP only", "LSTM only")
 
@@ -214,7 +214,9 @@ def test_bad_input_is_one_line(tmp_path, capsys):
     assert main(["reproduce", "--out", str(tmp_path / "no" / "such" / "r")]) == 2
     assert "does not exist" in capsys.readouterr().err
     assert main(["reproduce", "--data", str(tmp_path / "nothing"), "--out", str(tmp_path / "r")]) == 2
-    assert "is not a folder" in capsys.readouterr().err
+    assert "--data" in (err := capsys.readouterr().err) and "does not exist" in err
+    assert main(["reproduce", "--window-mode", "stretch", "--out", str(tmp_path / "r")]) == 2
+    assert "the mode must be one of slide, cycle, normalise" in capsys.readouterr().err
     assert main(["evaluate", "--run", str(tmp_path), "--out", str(tmp_path / "m.json")]) == 2
     assert "not a run folder" in capsys.readouterr().err
     assert not (tmp_path / "m.json").exists() and not (tmp_path / "r").exists()
@@ -242,3 +244,40 @@ def test_torchrun_spreads_generators_and_classifiers_over_ranks(smoke, tmp_path)
         assert ours["folds"] == alone["folds"] and set(ours["sets"]) == set(alone["sets"])
         for name, entry in alone["sets"].items():  # the same classifiers, whichever rank trained them
             np.testing.assert_allclose(ours["sets"][name]["macro_f1"], entry["macro_f1"], atol=0.05, err_msg=name)
+
+
+def test_reproduce_on_short_clips_with_ten_made_up_actions(tmp_path):
+    """An NPZ as a user would bring one: 6 subjects with ids of their own, 10 action names of
+    their own, no affect labels, clips of 1-3 s at 30 fps with dropped frames filled as gaps,
+    and a few unusable clips; `reproduce --preset smoke --window-mode normalise` on it."""
+    import motionsynth
+    from motionsynth.data.preprocess import resample
+
+    rng = np.random.default_rng(0)
+    actions = [f"gesture-{chr(ord('a') + i)}" for i in range(10)]
+    clips = []
+    for s in range(6):
+        for i, action in enumerate(actions):
+            source = resample(recording(("knock", "lift", "throw", "walk")[i % 4], "neutral", s % 4), 30.0)
+            for rep in range(3):
+                frames = int(rng.integers(30, 91))  # 1-3 s
+                start = (i // 4) * 40 + rep * 10
+                positions = source.positions[start : start + frames].copy()
+                gaps = np.zeros(positions.shape[:2], bool)
+                gaps[frames // 2 : frames // 2 + 3, :] = True  # three dropped frames, filled
+                clips.append(source.with_positions(positions, gaps=gaps, labels={"action": action},
+                                                   subject=f"p{s + 1:02d}", metadata={"rep": rep}))  # fmt: skip
+    unusable = [clips[0].with_positions(clips[0].positions[:3]), clips[1].with_positions(clips[1].positions, labels={})]
+    motionsynth.save(clips + unusable, tmp_path / "mine.npz")
+    out = tmp_path / "r"
+    assert main(["reproduce", "--preset", "smoke", "--data", str(tmp_path / "mine.npz"), "--window-mode", "normalise",
+                 "--out", str(out)]) == 0  # fmt: skip
+    results = json.loads((out / "results.json").read_text())
+    assert results["data"]["windows"] == len(clips)  # every usable clip is one window
+    left = {item["reason"] for item in results["data"]["left_out"]}
+    assert len(results["data"]["left_out"]) == 2 and any("too short to time-normalise" in r for r in left)
+    assert any("no action label" in r for r in left)
+    for protocol in ("loso", "kfold"):
+        assert results["classification"][protocol]["classes"] == actions
+    md = (out / "report.md").read_text()
+    assert "| protocol | training data | " + " | ".join(actions) + " |" in md and "(92 ± 7)" not in md

@@ -5,16 +5,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from motionsynth.core.errors import DataError, MotionsynthError
+from motionsynth.core.errors import MotionsynthError
 from motionsynth.core.motion import Motion
-from motionsynth.formats import FORMATS, read_file, write_file
+from motionsynth.data.library import is_synthetic_spec, scan_motions
+from motionsynth.formats import read_file, write_file
 
-SYNTHETIC_PREFIX = "synthetic:"
-
-
-def is_synthetic_spec(text: str) -> bool:
-    """True for ``"synthetic"`` and ``"synthetic:key=value,..."``, the built-in library's names."""
-    return text == "synthetic" or text.startswith(SYNTHETIC_PREFIX)
+__all__ = ["is_synthetic_spec", "load", "load_many", "save"]
 
 
 def load(
@@ -42,24 +38,7 @@ def load_many(path: str | Path, skeleton: str | None = None) -> list[Motion]:
     used are left out; ``motionsynth data info`` lists them); other folders yield every file of
     a known type. ``"synthetic:subjects=30,seed=0"`` builds the synthetic library.
     """
-    text = str(path)
-    if is_synthetic_spec(text):
-        from motionsynth.data.synthetic import load_synthetic_spec
-
-        return load_synthetic_spec(text[len(SYNTHETIC_PREFIX) :])
-    path = Path(path)
-    if not path.exists():
-        raise MotionsynthError(f"{path} does not exist")
-    if path.is_file():
-        return read_file(path, skeleton)
-    if any(path.rglob("*.ptd")):
-        from motionsynth.data.library import read_library
-
-        return read_library(path).motions
-    files = sorted(p for p in path.rglob("*") if p.suffix.lower() in FORMATS)
-    if not files:
-        raise DataError(f"{path} holds no motion files ({', '.join(FORMATS)})")
-    return [m for f in files for m in read_file(f, skeleton)]
+    return scan_motions(path, skeleton, progress=False)[0]
 
 
 def save(motions: Motion | Sequence[Motion], path: str | Path) -> None:

@@ -6,8 +6,9 @@ import argparse
 import json
 from pathlib import Path
 
-from motionsynth.api import SYNTHETIC_PREFIX, is_synthetic_spec, load, load_many
+from motionsynth.api import load
 from motionsynth.core.errors import MotionsynthError
+from motionsynth.data.library import SYNTHETIC_PREFIX
 
 # Handlers import what they need when they run: `motionsynth --help` and a bad path must not
 # wait seconds for torch, scipy and scikit-learn to load.
@@ -52,6 +53,12 @@ def register(commands: argparse._SubParsersAction) -> None:
     )
     prep.add_argument("--window", type=int, default=125, help="frames per window and per gait cycle (default 125)")
     prep.add_argument("--stride", type=int, default=25, help="frames between window starts (default 25)")
+    prep.add_argument(
+        "--window-mode", action="append", default=[], metavar="MODE[:ACTION,...]",
+        help="how motions become windows, per action: slide (windows every --stride frames), cycle (gait cycles), "
+        "normalise (each motion, e.g. a 1-3 s clip of one repetition, time-normalised to one window); a mode "
+        "without actions applies to every action not named (repeatable; default: cycle:walk, slide for the rest)",
+    )  # fmt: skip
     prep.add_argument("--test-subjects", type=names, default=(), help="comma-separated subjects to hold out")
     prep.add_argument(
         "--test-fraction", type=float, default=0.0, help="hold out this fraction of subjects at random instead"
@@ -101,30 +108,9 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 
 def _scan(path: str, **filters) -> tuple[list, list, list]:
-    from motionsynth.data.library import read_library
+    from motionsynth.data.library import scan_motions
 
-    if not is_synthetic_spec(path) and Path(path).is_dir() and any(Path(path).rglob("*.ptd")):
-        scan = read_library(path, **filters)
-        return scan.motions, scan.skipped, scan.notes
-    motions = load_many(path)
-    if any(filters.values()):
-        motions = _filter(motions, **filters)
-    return motions, [], []
-
-
-def _filter(motions: list, subjects=None, actions=None, affects=None) -> list:
-    keep = []
-    for m in motions:
-        if subjects and m.subject not in subjects:
-            continue
-        if actions and m.labels.get("action") not in actions:
-            continue
-        if affects and m.labels.get("affect") not in affects:
-            continue
-        keep.append(m)
-    if not keep:
-        raise MotionsynthError("no motion matches the --subjects / --actions / --affects filters")
-    return keep
+    return scan_motions(path, **filters)
 
 
 def run_info(args: argparse.Namespace) -> int:
@@ -158,12 +144,13 @@ def run_info(args: argparse.Namespace) -> int:
 
 def run_prepare(args: argparse.Namespace) -> int:
     from motionsynth.data.library import left_out
-    from motionsynth.data.prepare import PrepareOptions, prepare, save_prepared
+    from motionsynth.data.prepare import PrepareOptions, parse_window_modes, prepare, save_prepared
 
     options = PrepareOptions(
         fps=args.fps,
         window=args.window,
         stride=args.stride,
+        **parse_window_modes(args.window_mode),
         test_subjects=args.test_subjects,
         test_fraction=args.test_fraction,
         seed=args.seed,

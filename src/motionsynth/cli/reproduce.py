@@ -24,8 +24,15 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="smoke (minutes), fast (40 generators: hours on 2 cores), paper (a GPU)",
     )  # fmt: skip
     parser.add_argument(
-        "--data", type=Path, help="a Body Movement Library folder (default: the built-in synthetic one)"
+        "--data",
+        type=Path,
+        help="a Body Movement Library folder, an NPZ or other motion file, or a folder of motion files, with action "
+        "(and optionally affect) labels and subjects (default: the built-in synthetic library)",
     )
+    parser.add_argument(
+        "--window-mode", action="append", default=[], metavar="MODE[:ACTION,...]",
+        help="as in 'data prepare': slide, cycle or normalise (short clips of one repetition), per action",
+    )  # fmt: skip
     parser.add_argument(
         "--label",
         default="action",
@@ -63,7 +70,7 @@ def run_reproduce(args: argparse.Namespace) -> int:
 
     check_parent(args.out)
     reproduce(args.out, preset=args.preset, data=args.data, label=args.label, strict=args.strict,
-              scarcity_generators=args.scarcity_generators)  # fmt: skip
+              scarcity_generators=args.scarcity_generators, window_modes=tuple(args.window_mode))  # fmt: skip
     return 0
 
 

@@ -18,6 +18,7 @@ from tqdm import tqdm
 from motionsynth.core.errors import DataError, LabelError, MotionsynthError
 from motionsynth.core.motion import Motion
 from motionsynth.data.synthetic.library import synthetic_marker
+from motionsynth.formats import FORMATS, read_file
 from motionsynth.formats.ptd import ACTION_CODES, AFFECT_CODES, MotionFormatWarning, parse_bml_name, read_ptd
 
 ACTIONS = tuple(ACTION_CODES.values())
@@ -121,6 +122,48 @@ def _read_one(path: Path, min_seconds: float, scan: LibraryScan, synthetic: bool
         scan.skipped.append((str(path), f"too short ({motion.duration:.2f} s < {min_seconds:g} s)"))
     else:
         scan.motions.append(motion)
+
+
+SYNTHETIC_PREFIX = "synthetic:"
+
+
+def is_synthetic_spec(text: str) -> bool:
+    """True for ``"synthetic"`` and ``"synthetic:key=value,..."``, the built-in library's names."""
+    return text == "synthetic" or text.startswith(SYNTHETIC_PREFIX)
+
+
+def scan_motions(
+    path: str | Path, skeleton: str | None = None, *, progress: bool = True, **filters
+) -> tuple[list[Motion], list, list]:
+    """(motions, skipped (file, reason), notes) of a Body Movement Library folder (its own
+    file-name labels and checks), an NPZ or other motion file, a folder of motion files (BVH,
+    AMC, CSV, NPZ), or the built-in synthetic library (``"synthetic:subjects=30,seed=0"``).
+    ``filters``: subjects, actions, affects to keep (None keeps all)."""
+    text = str(path)
+    if is_synthetic_spec(text):
+        from motionsynth.data.synthetic import load_synthetic_spec
+
+        motions = load_synthetic_spec(text[len(SYNTHETIC_PREFIX) :])
+    else:
+        path = Path(path)
+        if not path.exists():
+            raise MotionsynthError(f"{path} does not exist")
+        if path.is_dir() and any(path.rglob("*.ptd")):
+            scan = read_library(path, progress=progress, **filters)
+            return scan.motions, scan.skipped, scan.notes
+        if path.is_file():
+            motions = read_file(path, skeleton)
+        else:
+            files = sorted(p for p in path.rglob("*") if p.suffix.lower() in FORMATS)
+            if not files:
+                raise DataError(f"{path} holds no motion files ({', '.join(FORMATS)})")
+            motions = [m for f in files for m in read_file(f, skeleton)]
+    wanted = [(filters.get("subjects"), lambda m: m.subject), (filters.get("actions"), lambda m: m.labels.get("action")),
+              (filters.get("affects"), lambda m: m.labels.get("affect"))]  # fmt: skip
+    keep = [m for m in motions if all(not values or get(m) in values for values, get in wanted)]
+    if motions and not keep:
+        raise MotionsynthError("no motion matches the --subjects / --actions / --affects filters")
+    return keep, [], []
 
 
 def left_out(reasons: list[str], total: int) -> str:

@@ -11,7 +11,7 @@ import json
 import time
 from collections import Counter
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -26,12 +26,14 @@ from motionsynth.data.dataset import ControlSpec, PairDataset
 from motionsynth.data.library import is_synthetic
 from motionsynth.data.normalise import Normaliser
 from motionsynth.data.preprocess import canonicalise, resample
-from motionsynth.data.segment import gait_cycles, windows
+from motionsynth.data.segment import gait_cycles, time_normalised, windows
 from motionsynth.data.splits import holdout_subjects
 
 FORMAT = "motionsynth-prepared"
 VERSION = 2  # 2: windows.npz holds each window's recording
 LABEL_FIELDS = ("action", "affect")
+UNLABELLED = "none"  # the affect of a motion that has none (data sets labelled by action only)
+WINDOW_MODES = ("slide", "cycle", "normalise")
 
 
 @dataclass(frozen=True)
@@ -42,6 +44,8 @@ class PrepareOptions:
     window: int = 125
     stride: int = 25
     cycle_actions: tuple[str, ...] = ("walk",)
+    normalise_actions: tuple[str, ...] = ()  # each motion time-normalised to one window; "*": every action
+    slide_actions: tuple[str, ...] = ()  # sliding windows even where cycle_actions says otherwise
     foot: str = "left"
     canonical: str = "frame"
     test_subjects: tuple[str, ...] = ()
@@ -92,10 +96,39 @@ class PreparedData:
         )
 
 
+def window_mode(action: str, options: PrepareOptions) -> str:
+    """How motions of ``action`` become windows: "normalise", "cycle" or "slide"."""
+    if action in options.slide_actions:
+        return "slide"
+    if action in options.normalise_actions:
+        return "normalise"
+    if action in options.cycle_actions or "*" in options.cycle_actions:
+        return "cycle"
+    return "normalise" if "*" in options.normalise_actions else "slide"
+
+
+def parse_window_modes(items: Sequence[str]) -> dict[str, tuple[str, ...]]:
+    """``--window-mode`` values ("normalise", "cycle:walk", "slide:knock,lift") -> the
+    PrepareOptions fields; a mode without labels applies to every action not named."""
+    out: dict[str, list[str]] = {"cycle_actions": [], "normalise_actions": [], "slide_actions": []}
+    for item in items:
+        mode, _, labels = item.partition(":")
+        if mode not in WINDOW_MODES:
+            raise DataError(f"--window-mode {item!r}: the mode must be one of {', '.join(WINDOW_MODES)}")
+        names = [n.strip() for n in labels.split(",") if n.strip()] or ["*"]
+        out[f"{mode}_actions"] += names
+    if not out["cycle_actions"] and not items:
+        out["cycle_actions"] = ["walk"]
+    return {k: tuple(v) for k, v in out.items()}
+
+
 def _segment(motion: Motion, options: PrepareOptions) -> list[Motion]:
     canonical = canonicalise(motion, mode=options.canonical)
-    if motion.labels.get("action") in options.cycle_actions:
+    mode = window_mode(str(motion.labels.get("action")), options)
+    if mode == "cycle":
         return gait_cycles(canonical, foot=options.foot, frames=options.window)
+    if mode == "normalise":
+        return time_normalised(canonical, frames=options.window)
     return windows(resample(canonical, options.fps), length=options.window, stride=options.stride)
 
 
@@ -121,10 +154,11 @@ def segment_all(
     for number, motion in enumerate(
         tqdm(motions, desc="segmenting", unit="motion", disable=not progress or None, leave=False)
     ):
-        missing = [f for f in LABEL_FIELDS if f not in motion.labels]
-        if missing or not motion.subject:
-            skipped.append({"source": motion.source, "reason": f"no {' or '.join(missing or ['subject'])} label"})
+        if "action" not in motion.labels or not motion.subject:
+            skipped.append({"source": motion.source, "reason": f"no {'action' if motion.subject else 'subject'} label"})
             continue
+        if "affect" not in motion.labels:
+            motion = replace(motion, labels={**motion.labels, "affect": UNLABELLED})
         try:
             cut = _segment(motion, options)
         except DataError as error:

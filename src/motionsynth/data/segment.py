@@ -95,3 +95,18 @@ def windows(motion: Motion, length: int = CYCLE_FRAMES, stride: int = 25) -> lis
         motion.with_positions(motion.positions[i : i + length], metadata=dict(motion.metadata, window_start=i))
         for i in range(0, motion.num_frames - length + 1, stride)
     ]
+
+
+def time_normalised(motion: Motion, frames: int = CYCLE_FRAMES) -> list[Motion]:
+    """The whole motion resampled to ``frames`` frames (cubic spline), one piece: a short clip
+    of one repetition becomes one training window, as a gait cycle does. The piece keeps real
+    time in its fps (``frames / duration``)."""
+    if motion.num_frames < 4:
+        raise DataError(
+            f"{motion.source or 'motion'}: {motion.num_frames} frames is too short to time-normalise (4 needed)"
+        )
+    duration = (motion.num_frames - 1) / motion.fps
+    spline = CubicSpline(np.arange(motion.num_frames), motion.positions.astype(np.float64), axis=0)
+    times = np.linspace(0, motion.num_frames - 1, frames)
+    metadata = dict(motion.metadata, normalised_from_frames=motion.num_frames, source_fps=motion.fps)
+    return [motion.with_positions(spline(times), fps=(frames - 1) / duration, metadata=metadata, gaps=None)]

@@ -125,16 +125,18 @@ def compare(
     configs = {
         m: Config.from_toml(p.models[m][0], list(p.models[m][1]) + _budget(p) + extra.get(m, [])) for m in chosen
     }
-    if data is not None and not Path(data).is_dir():
-        problem = "is not a folder" if Path(data).exists() else "does not exist"
-        raise DataError(f"--data {data} {problem} (expected a prepared folder or a motion library folder)")
+    if data is not None and not Path(data).exists():
+        raise DataError(f"--data {data} does not exist (expected a prepared folder, a motion library folder or file)")
     out = Path(out)
+    motions = None  # read before anything is written, so that unreadable data leave nothing behind
+    if data is not None and not (Path(data) / "manifest.json").is_file() and not (out / "prepared").is_dir():
+        motions = _motions(data, progress)
     out.mkdir(parents=True, exist_ok=True)
     stages = Stages(out, p, progress)
     source = str(Path(data).resolve()) if data else f"synthetic:subjects={p.subjects},seed=0"
     _check_settings(out, {"preset": preset, "source": source, "overrides": sorted(overrides)})
     stages.say(f"[1/5] data ({source})")
-    prepared_path = _data(stages, data, source)
+    prepared_path = _data(stages, data, source, motions)
     prepared = load_prepared(prepared_path)
     test, train_index = prepared.select("test"), prepared.select("train")
     if test.size == 0 or train_index.size == 0:
@@ -213,9 +215,19 @@ def _check_settings(out: Path, settings: dict) -> None:
         write_bytes_atomic(path, json.dumps(settings).encode())
 
 
-def _data(stages: Stages, data, source: str) -> Path:
+def _motions(data, progress: bool) -> list:
+    from motionsynth.data.library import scan_motions
+
+    motions = scan_motions(data, progress=progress)[0]
+    if not motions:
+        raise DataError(f"--data {data}: no motions could be read from it")
+    return motions
+
+
+def _data(stages: Stages, data, source: str, motions: list | None = None) -> Path:
     """The prepared folder every model trains on: ``--data`` itself when it is one, else the
-    library prepared once into ``DIR/prepared``."""
+    motions (``--data``: any library, file or folder ``load_many`` reads) prepared once into
+    ``DIR/prepared``."""
     path = stages.out / "prepared"
     if (path / "manifest.json").is_file():
         return path
@@ -226,12 +238,8 @@ def _data(stages: Stages, data, source: str) -> Path:
         from motionsynth.data.synthetic import SyntheticSpec, load_synthetic
 
         motions = load_synthetic(SyntheticSpec(subjects=p.subjects), progress=stages.progress)
-    else:
-        from motionsynth.data.library import read_library
-
-        motions = read_library(data, progress=stages.progress).motions
-        if not motions:
-            raise DataError(f"--data {data}: no motions could be read from it")
+    elif motions is None:
+        motions = _motions(data, stages.progress)
     prepared = prepare(
         motions, PrepareOptions(test_fraction=p.test_fraction, seed=0), source=source, progress=stages.progress
     )

@@ -23,6 +23,7 @@ from pathlib import Path
 
 from motionsynth.core.atomic import write_bytes_atomic
 from motionsynth.core.errors import ConfigError, DataError
+from motionsynth.data.prepare import parse_window_modes
 from motionsynth.generation import generate_for_windows
 from motionsynth.training.distributed import init_group
 from motionsynth.training.distributed import world as distributed_world
@@ -47,6 +48,7 @@ def reproduce(
     label: str = "action",
     strict: bool = False,
     scarcity_generators: str = "subset",
+    window_modes: tuple[str, ...] = (),
     progress: bool = True,
 ) -> dict:
     """Run (or continue) every stage into ``out``; returns results.json's content."""
@@ -56,14 +58,18 @@ def reproduce(
         raise ConfigError(f"--label must be action or affect, got {label!r}")
     if scarcity_generators not in SCARCITY_GENERATORS:
         raise ConfigError(f"--scarcity-generators must be subset or full, got {scarcity_generators!r}")
-    if data is not None and not Path(data).is_dir():
-        raise DataError(f"--data {data} is not a folder (expected a Body Movement Library folder)")
+    if data is not None and not Path(data).exists():
+        raise DataError(
+            f"--data {data} does not exist (expected a Body Movement Library folder, a motion file or a folder of them)"
+        )
+    parse_window_modes(window_modes)  # a bad mode fails before anything is written
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     p = PRESETS[preset]
     source = str(Path(data).resolve()) if data else f"synthetic:subjects={p.subjects},seed=0"
     rank, world = distributed_world()
-    ctx = Context(out, p, label, strict, progress, source, scarcity_generators, rank=rank, world=world)
+    ctx = Context(out, p, label, strict, progress, source, scarcity_generators, rank=rank, world=world,
+                  window_modes=tuple(window_modes))  # fmt: skip
     if world > 1:
         import torch.distributed as dist
 
@@ -131,11 +137,12 @@ def _check_settings(ctx: Context) -> None:
     """An output folder that holds results must have been made with the same settings; one
     whose first stage never finished (e.g. unreadable --data) takes the new ones."""
     settings = {"preset": ctx.preset.name, "label": ctx.label, "strict": ctx.strict, "source": ctx.source,
-                "scarcity_generators": ctx.scarcity_generators}  # fmt: skip
+                "scarcity_generators": ctx.scarcity_generators, "window_modes": list(ctx.window_modes)}  # fmt: skip
     path = ctx.out / "settings.json"
     if path.is_file() and (ctx.out / "data" / "prepared").is_dir():
         before = json.loads(path.read_text())
-        before.setdefault("scarcity_generators", "full")  # folders from before the option
+        before.setdefault("scarcity_generators", "full")  # folders from before the options
+        before.setdefault("window_modes", [])
         if before != settings:
             changed = ", ".join(f"{k} {before.get(k)!r} -> {v!r}" for k, v in settings.items() if before.get(k) != v)
             raise ConfigError(f"{ctx.out} holds a reproduction with other settings ({changed}); use a new --out")

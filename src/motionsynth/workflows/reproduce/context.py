@@ -21,6 +21,7 @@ class Context:
     source: str
     scarcity_generators: str = "subset"  # "subset" (fair) or "full" (the first version's)
     data_stamp: str = ""  # of data/prepared/windows.npz
+    window_modes: tuple[str, ...] = ()  # --window-mode values (data/prepare.py::parse_window_modes)
     timings: dict = field(default_factory=dict)
     rank: int = 0
     world: int = 1

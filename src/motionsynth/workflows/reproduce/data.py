@@ -1,4 +1,5 @@
-"""Stage 1: the library (built-in synthetic, or a folder) cut into 125-frame windows."""
+"""Stage 1: the motions (built-in synthetic library, or ``--data``: a Body Movement Library
+folder, a motion file or a folder of them) cut into 125-frame windows."""
 
 from __future__ import annotations
 
@@ -7,11 +8,13 @@ from pathlib import Path
 import numpy as np
 
 from motionsynth.core.errors import DataError
+from motionsynth.data.library import left_out, scan_motions
 from motionsynth.data.prepare import (
     PreparedData,
     PrepareOptions,
     cap_per_group,
     load_prepared,
+    parse_window_modes,
     prepare,
     save_prepared,
     subset,
@@ -23,17 +26,20 @@ def prepared_windows(ctx: Context, data: str | Path | None) -> PreparedData:
     path = ctx.out / "data" / "prepared"
     if (path / "manifest.json").is_file():
         return load_prepared(path)
+    skipped: list = []
     if data is None:
         from motionsynth.data.synthetic import SyntheticSpec, load_synthetic
 
         motions = load_synthetic(SyntheticSpec(subjects=ctx.preset.subjects), progress=ctx.progress)
     else:
-        from motionsynth.data.library import read_library
-
-        motions = read_library(data, progress=ctx.progress).motions
+        motions, skipped, _ = scan_motions(data, progress=ctx.progress)
         if not motions:
             raise DataError(f"--data {data}: no motions could be read from it")
-    full = prepare(motions, PrepareOptions(), source=ctx.source, progress=ctx.progress)
+    options = PrepareOptions(**parse_window_modes(ctx.window_modes))
+    full = prepare(motions, options, source=ctx.source, progress=ctx.progress)
+    full.manifest["skipped"] = [{"source": f, "reason": r} for f, r in skipped] + full.manifest["skipped"]
+    if full.manifest["skipped"]:
+        ctx.say("  " + left_out([item["reason"] for item in full.manifest["skipped"]], len(motions) + len(skipped)))
     keep = cap_per_group(full, ctx.preset.windows_per_group)
     capped = subset(full, keep, source=ctx.source)
     capped.origin = None  # the capped set is the reference every later index points into
@@ -52,6 +58,8 @@ def describe(ctx: Context, data: PreparedData) -> dict:
         "per_label": {f: dict(zip(*np.unique(v, return_counts=True))) for f, v in data.labels.items()},
         "windows_per_group_cap": ctx.preset.windows_per_group,
         "window_frames": int(data.windows.shape[1]),
+        "left_out": data.manifest.get("skipped", []),
+        "window_modes": list(ctx.window_modes) or ["cycle:walk", "slide"],
         "fps_by_action": {
             a: float(np.median(data.fps[data.labels["action"] == a])) for a in sorted(set(data.labels["action"]))
         },
