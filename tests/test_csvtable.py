@@ -87,3 +87,20 @@ def test_bad_tables_are_one_clear_error(walk, tmp_path):
         read_csv(tmp_path / "good.csv", joint_map={"head": "nose"})
     with pytest.raises(MotionFormatError, match="joint map gives no column for neck"):
         read_csv(tmp_path / "good.csv", joint_map={"head": "head"})
+
+
+def test_a_folder_of_csv_files_gets_labels_from_names_and_a_table(walk, tmp_path, capsys):
+    from motionsynth.cli.main import main
+
+    for name in ("p1_wave_1", "p2_wave_1", "p1_jump_2"):
+        motionsynth.save(walk, tmp_path / f"{name}.csv")
+    assert main(["data", "info", str(tmp_path), "--pattern", "{subject}_{action}_{rep}", "--json"]) == 0
+    info = __import__("json").loads(capsys.readouterr().out)
+    assert info["label_counts"]["action"] == {"jump": 1, "wave": 2} and info["subjects"] == ["p1", "p2"]
+    (tmp_path / "labels.csv").write_text("file,subject,action,affect\np1_jump_2.csv,p9,hop,sad\n")
+    motions = motionsynth.load_many(tmp_path)  # the table alone labels its file; the others have none
+    labelled = [m for m in motions if m.labels]
+    assert [(m.subject, m.labels) for m in labelled] == [("p9", {"action": "hop", "affect": "sad"})]
+    (tmp_path / "labels.csv").write_text("name,action\nx,y\n")
+    assert main(["data", "info", str(tmp_path)]) == 2
+    assert "labels.csv: a labels table needs columns file, subject, action" in capsys.readouterr().err

@@ -39,6 +39,11 @@ def register(commands: argparse._SubParsersAction) -> None:
         "path", help=f"a Body Movement Library folder, a motion file, or '{SYNTHETIC_PREFIX}subjects=30,seed=0'"
     )
     info.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    info.add_argument(
+        "--pattern",
+        help="labels and subject from file names in a folder of BVH / AMC / CSV / NPZ files, e.g. "
+        "'{subject}_{action}_{rep}' (a labels.csv beside the files is read too: file, subject, action[, affect])",
+    )
     info.set_defaults(handler=run_info)
 
     prep = sub.add_parser(
@@ -69,6 +74,11 @@ def register(commands: argparse._SubParsersAction) -> None:
     prep.add_argument("--actions", type=names, help="keep only these actions")
     prep.add_argument("--affects", type=names, help="keep only these affects")
     prep.add_argument("--force", action="store_true", help="replace --out if it exists")
+    prep.add_argument(
+        "--pattern",
+        help="labels and subject from file names in a folder of BVH / AMC / CSV / NPZ files, e.g. "
+        "'{subject}_{action}_{rep}' (a labels.csv beside the files is read too: file, subject, action[, affect])",
+    )
     prep.set_defaults(handler=run_prepare)
 
     synth = sub.add_parser(
@@ -107,16 +117,16 @@ def register(commands: argparse._SubParsersAction) -> None:
     cal.set_defaults(handler=run_calibrate)
 
 
-def _scan(path: str, **filters) -> tuple[list, list, list]:
+def _scan(path: str, pattern: str | None = None, **filters) -> tuple[list, list, list]:
     from motionsynth.data.library import scan_motions
 
-    return scan_motions(path, **filters)
+    return scan_motions(path, pattern=pattern, **filters)
 
 
 def run_info(args: argparse.Namespace) -> int:
     from motionsynth.data.library import left_out, summarise
 
-    motions, skipped, notes = _scan(args.path)
+    motions, skipped, notes = _scan(args.path, args.pattern)
     summary = {"path": args.path, **summarise(motions, skipped, notes)}
     if args.json:
         print(json.dumps(summary, indent=2))
@@ -158,7 +168,9 @@ def run_prepare(args: argparse.Namespace) -> int:
     )
     if args.out.exists() and not args.force:
         raise MotionsynthError(f"{args.out} already exists; choose another --out or pass --force")
-    motions, skipped, _ = _scan(args.path, subjects=args.subjects, actions=args.actions, affects=args.affects)
+    motions, skipped, _ = _scan(
+        args.path, args.pattern, subjects=args.subjects, actions=args.actions, affects=args.affects
+    )
     data = prepare(motions, options, source=args.path)
     data.manifest["skipped"] = [{"source": f, "reason": r} for f, r in skipped] + data.manifest["skipped"]
     save_prepared(data, args.out, overwrite=args.force)

@@ -30,8 +30,14 @@ def register(commands: argparse._SubParsersAction) -> None:
         "(and optionally affect) labels and subjects (default: the built-in synthetic library)",
     )
     parser.add_argument(
-        "--window-mode", action="append", default=[], metavar="MODE[:ACTION,...]",
+        "--window-mode",
+        action="append",
+        default=[],
+        metavar="MODE[:ACTION,...]",
         help="as in 'data prepare': slide, cycle or normalise (short clips of one repetition), per action",
+    )
+    parser.add_argument(
+        "--pattern", help="as in 'data prepare': labels and subject from file names, e.g. '{subject}_{action}_{rep}'"
     )  # fmt: skip
     parser.add_argument(
         "--label",
@@ -70,7 +76,7 @@ def run_reproduce(args: argparse.Namespace) -> int:
 
     check_parent(args.out)
     reproduce(args.out, preset=args.preset, data=args.data, label=args.label, strict=args.strict,
-              scarcity_generators=args.scarcity_generators, window_modes=tuple(args.window_mode))  # fmt: skip
+              scarcity_generators=args.scarcity_generators, window_modes=tuple(args.window_mode), pattern=args.pattern)  # fmt: skip
     return 0
 
 

@@ -6,10 +6,11 @@ folder of the same files works too. Every file that is not returned is listed wi
 
 from __future__ import annotations
 
+import csv
 import re
 import warnings
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -133,11 +134,16 @@ def is_synthetic_spec(text: str) -> bool:
 
 
 def scan_motions(
-    path: str | Path, skeleton: str | None = None, *, progress: bool = True, **filters
+    path: str | Path, skeleton: str | None = None, *, pattern: str | None = None, progress: bool = True, **filters
 ) -> tuple[list[Motion], list, list]:
     """(motions, skipped (file, reason), notes) of a Body Movement Library folder (its own
     file-name labels and checks), an NPZ or other motion file, a folder of motion files (BVH,
     AMC, CSV, NPZ), or the built-in synthetic library (``"synthetic:subjects=30,seed=0"``).
+
+    In a folder of motion files, labels and subjects come from the files themselves, then from
+    a file-name ``pattern`` such as ``"{subject}_{action}_{rep}"``, then from a ``labels.csv``
+    beside them (columns ``file``, ``subject``, ``action`` and optionally ``affect``; ``file``
+    relative to the folder or a bare name), each overriding the one before.
     ``filters``: subjects, actions, affects to keep (None keeps all)."""
     text = str(path)
     if is_synthetic_spec(text):
@@ -154,16 +160,53 @@ def scan_motions(
         if path.is_file():
             motions = read_file(path, skeleton)
         else:
-            files = sorted(p for p in path.rglob("*") if p.suffix.lower() in FORMATS)
+            files = sorted(p for p in path.rglob("*") if p.suffix.lower() in FORMATS and p.name != "labels.csv")
             if not files:
                 raise DataError(f"{path} holds no motion files ({', '.join(FORMATS)})")
-            motions = [m for f in files for m in read_file(f, skeleton)]
+            table = read_labels_table(path / "labels.csv") if (path / "labels.csv").is_file() else {}
+            motions = []
+            for f in files:
+                named = parse_pattern(pattern, f) if pattern else {}
+                rows = table.get(f.relative_to(path).as_posix(), table.get(f.name, {}))
+                motions += [_labelled(m, {**named, **rows}) for m in read_file(f, skeleton)]
     wanted = [(filters.get("subjects"), lambda m: m.subject), (filters.get("actions"), lambda m: m.labels.get("action")),
               (filters.get("affects"), lambda m: m.labels.get("affect"))]  # fmt: skip
     keep = [m for m in motions if all(not values or get(m) in values for values, get in wanted)]
     if motions and not keep:
         raise MotionsynthError("no motion matches the --subjects / --actions / --affects filters")
     return keep, [], []
+
+
+def parse_pattern(pattern: str, path: Path) -> dict[str, str]:
+    """Fields of a file name (its stem) by a pattern such as ``"{subject}_{action}_{rep}"``;
+    {} when the name does not fit (the motion then keeps what its file says)."""
+    parts = re.split(r"\{(\w+)\}", pattern)
+    regex = "".join(re.escape(p) if i % 2 == 0 else f"(?P<{p}>.+?)" for i, p in enumerate(parts))
+    match = re.fullmatch(regex, path.stem)
+    return dict(match.groupdict()) if match else {}
+
+
+def read_labels_table(path: Path) -> dict[str, dict[str, str]]:
+    """``labels.csv`` -> {file: {subject, action, affect, ...}}; a malformed table is a DataError."""
+    with path.open(newline="") as stream:
+        rows = list(csv.DictReader(stream))
+    columns = set(rows[0]) if rows else set()
+    if not {"file", "action"} <= columns:
+        raise DataError(f"{path}: a labels table needs columns file, subject, action (and optionally affect); "
+                        f"found {', '.join(sorted(columns)) or 'none'}")  # fmt: skip
+    return {
+        row["file"].strip(): {k: v.strip() for k, v in row.items() if k != "file" and v and v.strip()} for row in rows
+    }
+
+
+def _labelled(motion: Motion, fields: dict[str, str]) -> Motion:
+    """The motion with ``subject`` and label fields from a pattern or table (others to metadata)."""
+    if not fields:
+        return motion
+    labels = {**motion.labels, **{k: v for k, v in fields.items() if k in ("action", "affect")}}
+    extra = {k: v for k, v in fields.items() if k not in ("action", "affect", "subject")}
+    return replace(motion, labels=labels, subject=fields.get("subject", motion.subject),
+                   metadata={**motion.metadata, **extra})  # fmt: skip
 
 
 def left_out(reasons: list[str], total: int) -> str:

@@ -49,6 +49,7 @@ def reproduce(
     strict: bool = False,
     scarcity_generators: str = "subset",
     window_modes: tuple[str, ...] = (),
+    pattern: str | None = None,
     progress: bool = True,
 ) -> dict:
     """Run (or continue) every stage into ``out``; returns results.json's content."""
@@ -69,7 +70,7 @@ def reproduce(
     source = str(Path(data).resolve()) if data else f"synthetic:subjects={p.subjects},seed=0"
     rank, world = distributed_world()
     ctx = Context(out, p, label, strict, progress, source, scarcity_generators, rank=rank, world=world,
-                  window_modes=tuple(window_modes))  # fmt: skip
+                  window_modes=tuple(window_modes), pattern=pattern)  # fmt: skip
     if world > 1:
         import torch.distributed as dist
 
@@ -137,12 +138,14 @@ def _check_settings(ctx: Context) -> None:
     """An output folder that holds results must have been made with the same settings; one
     whose first stage never finished (e.g. unreadable --data) takes the new ones."""
     settings = {"preset": ctx.preset.name, "label": ctx.label, "strict": ctx.strict, "source": ctx.source,
-                "scarcity_generators": ctx.scarcity_generators, "window_modes": list(ctx.window_modes)}  # fmt: skip
+                "scarcity_generators": ctx.scarcity_generators, "window_modes": list(ctx.window_modes),
+                "pattern": ctx.pattern}  # fmt: skip
     path = ctx.out / "settings.json"
     if path.is_file() and (ctx.out / "data" / "prepared").is_dir():
         before = json.loads(path.read_text())
         before.setdefault("scarcity_generators", "full")  # folders from before the options
         before.setdefault("window_modes", [])
+        before.setdefault("pattern", None)
         if before != settings:
             changed = ", ".join(f"{k} {before.get(k)!r} -> {v!r}" for k, v in settings.items() if before.get(k) != v)
             raise ConfigError(f"{ctx.out} holds a reproduction with other settings ({changed}); use a new --out")

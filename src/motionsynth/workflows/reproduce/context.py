@@ -22,6 +22,7 @@ class Context:
     scarcity_generators: str = "subset"  # "subset" (fair) or "full" (the first version's)
     data_stamp: str = ""  # of data/prepared/windows.npz
     window_modes: tuple[str, ...] = ()  # --window-mode values (data/prepare.py::parse_window_modes)
+    pattern: str | None = None  # --pattern: labels from file names (data/library.py::parse_pattern)
     timings: dict = field(default_factory=dict)
     rank: int = 0
     world: int = 1
