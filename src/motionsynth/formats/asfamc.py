@@ -31,6 +31,7 @@ from motionsynth.core.errors import MotionFormatError
 from motionsynth.core.motion import Motion
 from motionsynth.core.skeleton import Skeleton
 from motionsynth.formats.bvh import Y_UP_TO_Z_UP, mirror_map
+from motionsynth.formats.text import read_text
 
 INCH_M = 0.0254
 CMU_FPS = 120.0
@@ -279,8 +280,8 @@ def read_amc(
     (default 0.0254 / the ASF's ``:units length``)."""
     path = Path(path)
     asf_path = Path(asf) if asf is not None else find_asf(path)
-    skeleton = parse_asf(_text(asf_path), asf_path)
-    values, degrees = parse_amc(_text(path), skeleton, path)
+    skeleton = parse_asf(read_text(asf_path), asf_path)
+    values, degrees = parse_amc(read_text(path), skeleton, path)
     if not (np.isfinite(fps) and fps > 0):
         raise MotionFormatError(path, f"fps must be a positive number, got {fps}")
     scale = INCH_M / skeleton.length_unit if unit_scale is None else unit_scale
@@ -309,12 +310,3 @@ def read_amc(
         source=str(path),
         metadata={**metadata, "trial": trial} if trial else metadata,
     )
-
-
-def _text(path: Path) -> str:
-    try:
-        return path.read_bytes().decode("utf-8", errors="strict")
-    except OSError as error:
-        raise MotionFormatError(path, f"cannot read file ({error.strerror or error})") from None
-    except UnicodeDecodeError as error:
-        raise MotionFormatError(path, f"not a text file (byte {error.start} is not UTF-8)") from None

@@ -17,6 +17,7 @@ import numpy as np
 from motionsynth.core.errors import MotionFormatError
 from motionsynth.core.motion import Motion
 from motionsynth.core.skeleton import Skeleton
+from motionsynth.formats.text import read_text
 
 ROTATIONS = ("Xrotation", "Yrotation", "Zrotation")
 POSITIONS = ("Xposition", "Yposition", "Zposition")
@@ -312,12 +313,7 @@ def read_bvh(path: str | Path, *, unit_scale: float | None = None, up_axis: str 
         up_axis: ``"y"`` (the BVH convention) or ``"z"`` for files already Z up.
     """
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except OSError as error:
-        raise MotionFormatError(path, f"cannot read file ({error.strerror or error})") from None
-    except UnicodeDecodeError as error:
-        raise MotionFormatError(path, f"not a text file (byte {error.start} is not UTF-8)") from None
+    text = read_text(path)
     data = parse_bvh(text, path)
     joints, _ = forward_kinematics(data)
     if up_axis == "y":

@@ -29,6 +29,7 @@ from motionsynth.core.errors import MotionFormatError
 from motionsynth.core.motion import Motion
 from motionsynth.core.skeleton import BML15, Skeleton
 from motionsynth.formats.bvh import Y_UP_TO_Z_UP, mirror_map
+from motionsynth.formats.text import read_text
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -54,12 +55,7 @@ def _joint_columns(header: list[str], path) -> tuple[list[str], list[list[int]]]
 
 
 def _read_rows(path: Path) -> tuple[list[str], np.ndarray]:
-    try:
-        text = path.read_bytes().decode("utf-8-sig")
-    except OSError as error:
-        raise MotionFormatError(path, f"cannot read file ({error.strerror or error})") from None
-    except UnicodeDecodeError as error:
-        raise MotionFormatError(path, f"not a text file (byte {error.start} is not UTF-8)") from None
+    text = read_text(path, "utf-8-sig")
     rows = [r for r in csv.reader(text.splitlines()) if r and any(c.strip() for c in r)]
     if len(rows) < 2:
         raise MotionFormatError(path, "needs a header line and at least one frame")
