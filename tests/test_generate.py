@@ -143,3 +143,54 @@ def test_generate_bad_input(runs, tmp_path):
     result = cli("generate", "--run", run, "--action", "walk", "--out", str(tmp_path / "no" / "x.npz"))
     assert result.returncode == 2 and "does not exist" in result.stderr
     assert not (tmp_path / "x.npz").exists()
+
+
+def test_a_timeline_is_one_continuous_take(runs, tmp_path, capsys):
+    from motionsynth.cli.main import main
+
+    synthesizer = Synthesizer.from_run(runs["attention"])
+    fps = synthesizer.default_seeds({"action": "walk"}, 1, np.random.default_rng(0))[1]
+    takes = synthesizer.sample(timeline="walk:2,knock:1.5,throw:2", count=2, seed=3)
+    frames = int(round(5.5 * fps))
+    assert len(takes) == 2 and all(t.num_frames == frames and np.isfinite(t.positions).all() for t in takes)
+    segments = takes[0].metadata["timeline"]
+    assert [s["action"] for s in segments] == ["walk", "knock", "throw"] and takes[0].labels == {
+        "timeline": "walk:2,knock:1.5,throw:2"
+    }
+    assert segments[0]["start_frame"] == 0 and segments[-1]["end_frame"] == frames
+    for before, after in zip(segments, segments[1:]):
+        assert before["end_frame"] == after["start_frame"]
+        assert (after["start_frame"] - 25) % 25 == 0  # boundaries fall on generator-call starts
+        assert abs(after["start_s"] - (2.0 if after["action"] == "knock" else 3.5)) <= 25 / fps  # within a chunk
+    # the control really changes: the same seeds rolled out as walking all along differ after the first boundary
+    walking = synthesizer.sample(timeline="walk:5.5", count=2, seed=3)
+    cut = segments[1]["start_frame"]
+    np.testing.assert_array_equal(walking[0].positions[:cut], takes[0].positions[:cut])
+    assert not np.allclose(walking[0].positions[cut:], takes[0].positions[cut:])
+    blended = synthesizer.sample(timeline="walk:2,knock:1.5,throw:2", count=2, seed=3, blend_chunks=1)
+    assert blended[0].metadata["blend_chunks"] == 1 and not np.allclose(blended[0].positions, takes[0].positions)
+    assert main(["generate", "--run", str(runs["attention"]), "--timeline", "walk:2,lift:2", "--count", "2",
+                 "--out", str(tmp_path / "t.npz")]) == 0  # fmt: skip
+    assert "lift: 2.0" in capsys.readouterr().out
+    back = motionsynth.load_many(tmp_path / "t.npz")
+    assert [s["action"] for s in back[0].metadata["timeline"]] == ["walk", "lift"]
+
+
+def test_timeline_mistakes_are_one_clear_error(runs, tmp_path, capsys):
+    from motionsynth.cli.main import main
+
+    synthesizer = Synthesizer.from_run(runs["attention"])
+    with pytest.raises(LabelError, match="unknown action 'dance'; valid actions: knock, lift, throw, walk"):
+        synthesizer.sample(timeline="walk:2,dance:2")
+    with pytest.raises(LabelError, match="this run is not conditioned on affect"):
+        synthesizer.sample(timeline="walk@sad:2,knock:2")
+    with pytest.raises(LabelError, match="timeline item 'knock': expected action:seconds"):
+        synthesizer.sample(timeline="walk:2,knock")
+    with pytest.raises(LabelError, match="shorter than one generator call"):
+        synthesizer.sample(timeline="walk:2.013,knock:0.001,lift:2")
+    run = str(runs["attention"])
+    assert (
+        main(["generate", "--run", run, "--timeline", "walk:2", "--action", "walk", "--out", str(tmp_path / "x.npz")])
+        == 2
+    )
+    assert "leave out --action and --affect" in capsys.readouterr().err and not (tmp_path / "x.npz").exists()

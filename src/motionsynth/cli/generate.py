@@ -21,6 +21,16 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--action", help="action to generate (one of the run's)")
     parser.add_argument("--affect", help="affect, for runs conditioned on it")
     parser.add_argument("--seconds", type=float, default=10.0, help="length including the seed frames (default 10)")
+    parser.add_argument(
+        "--timeline",
+        metavar="ACTION[@AFFECT]:SECONDS,...",
+        help="one continuous take through several actions (and affects), e.g. 'walk:4,knock:3,walk@sad:5'; "
+        "replaces --action, --affect and --seconds; segment boundaries and labels go to each motion's metadata",
+    )
+    parser.add_argument(
+        "--blend-chunks", type=int, default=0, metavar="N",
+        help="with --timeline: blend the control over N generator calls after each boundary (default 0: switch)",
+    )  # fmt: skip
     parser.add_argument("--count", type=int, default=1, help="number of motions (default 1)")
     parser.add_argument("--seed", type=int, default=0, help="random seed for seeds and noise (default 0)")
     source = parser.add_mutually_exclusive_group()
@@ -92,7 +102,16 @@ def run_generate(args: argparse.Namespace) -> int:
     if not (args.run / "config.json").is_file():
         raise MotionsynthError(f"{args.run} is not a run folder (no config.json)")
     synthesizer = Synthesizer.from_run(args.run, device=args.device)
-    labels = synthesizer.labels_for(args.action, args.affect)
+    timeline = None
+    if args.timeline is not None:
+        from motionsynth.generation.timeline import parse_timeline
+
+        if args.action or args.affect:
+            raise MotionsynthError("--timeline gives the actions and affects; leave out --action and --affect")
+        timeline = parse_timeline(args.timeline)
+        labels = synthesizer.labels_for(timeline[0].action, timeline[0].affect)
+    else:
+        labels = synthesizer.labels_for(args.action, args.affect)
     seeds, fps = _seeds(args, synthesizer, labels)
     motions = synthesizer.sample(
         action=args.action,
@@ -103,11 +122,16 @@ def run_generate(args: argparse.Namespace) -> int:
         seeds=seeds,
         fps=fps,
         keep_bones=args.keep_bones,
+        timeline=timeline,
+        blend_chunks=args.blend_chunks,
     )
     save(motions, args.out)
     print(
         f"wrote {len(motions)} motions of {motions[0].num_frames} frames ({motions[0].duration:.1f} s at {motions[0].fps:.4g} fps) to {args.out}"
     )
+    for segment in motions[0].metadata.get("timeline", []):
+        print(f"  {segment['action']}{'@' + segment['affect'] if segment['affect'] else ''}: "
+              f"{segment['start_s']:.2f}-{segment['end_s']:.2f} s (frames {segment['start_frame']}-{segment['end_frame']})")  # fmt: skip
     if args.diagnostics:
         from motionsynth.core.atomic import write_bytes_atomic
         from motionsynth.evaluation.metrics import per_second_diagnostics

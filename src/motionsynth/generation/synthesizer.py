@@ -47,7 +47,8 @@ class Synthesizer:
     def continue_normalised(
         self, prior: np.ndarray, control: np.ndarray, steps: int, seed: int = 0, keep_bones: bool = False
     ) -> np.ndarray:
-        """Normalised seeds (B, P, C) and controls (B, Y) -> (B, steps * F, C) generated frames.
+        """Normalised seeds (B, P, C) and controls (B, Y), or one per call (B, steps, Y), ->
+        (B, steps * F, C) generated frames.
 
         ``keep_bones``: after each generator call, rescale every bone to its mean length in the
         seed (directions kept) before the frames are kept and fed back, so bone-length errors
@@ -116,17 +117,33 @@ class Synthesizer:
         seeds: np.ndarray | None = None,
         fps: float | None = None,
         keep_bones: bool = False,
+        timeline=None,
+        blend_chunks: int = 0,
     ) -> list:
-        """``count`` motions of ``seconds`` (seed frames included) for the given labels.
+        """``count`` motions of ``seconds`` (seed frames included) for the given labels, or
+        through a ``timeline`` of actions and affects as one continuous take.
 
         Args:
             seeds: normalised seeds (count, P, C); default: training seeds stored in the
-                checkpoint for the labels. ``fps`` is the seeds' frame rate.
+                checkpoint for the labels (a timeline: its first segment's). ``fps`` is the
+                seeds' frame rate.
             keep_bones: hold bone lengths at the seed's (see ``continue_normalised``).
+            timeline: ``"walk:4,knock:3,walk@sad:5"`` (seconds per segment), or Segments /
+                (action, seconds[, affect]) tuples; replaces action, affect and seconds.
+            blend_chunks: with a timeline, blend the control linearly over this many
+                generator calls after each boundary (0: switch at once).
         Returns:
             Motions in metres (canonical frame) with labels, model, run, step and seed in
-            their metadata.
+            their metadata; a timeline's motions carry ``metadata["timeline"]`` (each
+            segment's labels, start and end frame and second) and the label ``timeline``.
+
+        Example::
+
+            from motionsynth.generation import Synthesizer
+            take = Synthesizer.from_run(run).sample(timeline="walk:4,knock:3,walk:4", count=2)
         """
+        if timeline is not None:
+            return self._sample_timeline(timeline, count, seed, seeds, fps, keep_bones, blend_chunks)
         labels = self.labels_for(action, affect)
         one_hot = self.control(labels)  # refuses missing fields, listing their valid values
         if count < 1 or count > 100000:
@@ -147,6 +164,27 @@ class Synthesizer:
         return self.to_motions(
             sequences, [dict(labels)] * len(seeds), [fps] * len(seeds), seed=seed, seed_frames=c.prior,
             keep_bones=keep_bones,
+        )  # fmt: skip
+
+    def _sample_timeline(self, timeline, count, seed, seeds, fps, keep_bones, blend_chunks) -> list:
+        from motionsynth.generation.timeline import as_segments, plan
+
+        segments = as_segments(timeline)
+        labels = [self.labels_for(s.action, s.affect) for s in segments]
+        controls = np.stack([self.control(x) for x in labels])  # refuses unknown or missing labels
+        if count < 1 or count > 100000:
+            raise LabelError(f"count must be between 1 and 100000, got {count}")
+        if seeds is None:
+            seeds, fps = self.default_seeds(labels[0], count, np.random.default_rng(seed))
+        c = self.config.model
+        frames, calls, per_call, records = plan(segments, controls, fps, c.prior, c.future, blend_chunks)
+        control = np.repeat(per_call[None], len(seeds), axis=0)  # (B, calls, Y)
+        generated = self.continue_normalised(seeds, control, calls, seed=seed, keep_bones=keep_bones)
+        sequences = np.concatenate([seeds, generated], axis=1)[:, :frames]
+        text = ",".join(f"{s.action}{'@' + s.affect if s.affect else ''}:{s.seconds:g}" for s in segments)
+        return self.to_motions(
+            sequences, [{"timeline": text}] * len(seeds), [fps] * len(seeds), seed=seed, seed_frames=c.prior,
+            keep_bones=keep_bones, timeline=records, blend_chunks=blend_chunks,
         )  # fmt: skip
 
     def to_motions(self, sequences: np.ndarray, labels: list[dict], fps: list[float], **metadata) -> list:

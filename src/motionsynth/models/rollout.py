@@ -19,14 +19,16 @@ def rollout(
     """Continue ``seed`` (B, P, C) for ``steps`` generator calls; returns (B, steps * F, C).
 
     Each call's input is the last P frames so far (seed, then generated), so a rollout equals
-    the same calls made one at a time. ``noise(step)`` gives each call's noise (or None);
+    the same calls made one at a time. ``control`` is (B, Y), or (B, steps, Y) for a control
+    per call (a timeline of actions). ``noise(step)`` gives each call's noise (or None);
     ``correct(future)``, if given, replaces each call's output before it is kept and fed back.
     """
     prior_frames = generator.config.prior
     history = seed
     pieces = []
     for step in range(steps):
-        future = generator(history[:, -prior_frames:], control, None if noise is None else noise(step))
+        now = control[:, step] if control.dim() == 3 else control
+        future = generator(history[:, -prior_frames:], now, None if noise is None else noise(step))
         future = future if correct is None else correct(future)
         pieces.append(future)
         history = torch.cat([history[:, -prior_frames:], future], dim=1)
