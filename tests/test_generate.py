@@ -149,9 +149,11 @@ def test_a_timeline_is_one_continuous_take(runs, tmp_path, capsys):
     from motionsynth.cli.main import main
 
     synthesizer = Synthesizer.from_run(runs["attention"])
-    fps = synthesizer.default_seeds({"action": "walk"}, 1, np.random.default_rng(0))[1]
+    rates = {a: synthesizer.default_seeds({"action": a}, 1, np.random.default_rng(0))[1] for a in ("walk", "knock", "throw")}
     takes = synthesizer.sample(timeline="walk:2,knock:1.5,throw:2", count=2, seed=3)
+    fps = max(rates.values())  # the take is written at the highest of its actions' training rates
     frames = int(round(5.5 * fps))
+    assert takes[0].fps == fps and rates["walk"] > 2 * rates["knock"]  # gait cycles are time-normalised
     assert len(takes) == 2 and all(t.num_frames == frames and np.isfinite(t.positions).all() for t in takes)
     segments = takes[0].metadata["timeline"]
     assert [s["action"] for s in segments] == ["walk", "knock", "throw"] and takes[0].labels == {
@@ -160,10 +162,13 @@ def test_a_timeline_is_one_continuous_take(runs, tmp_path, capsys):
     assert segments[0]["start_frame"] == 0 and segments[-1]["end_frame"] == frames
     for before, after in zip(segments, segments[1:]):
         assert before["end_frame"] == after["start_frame"]
-        assert (after["start_frame"] - 25) % 25 == 0  # boundaries fall on generator-call starts
-        assert abs(after["start_s"] - (2.0 if after["action"] == "knock" else 3.5)) <= 25 / fps  # within a chunk
+        # each segment runs at its action's own rate and starts with the first call after the one before it
+        assert after["fps"] == rates[after["action"]]
+        assert 0 <= after["start_s"] - (2.0 if after["action"] == "knock" else 3.5) <= 25 / before["fps"] + 1 / fps
     # the control really changes: the same seeds rolled out as walking all along differ after the first boundary
     walking = synthesizer.sample(timeline="walk:5.5", count=2, seed=3)
+    plain = synthesizer.sample(action="walk", seconds=5.5, count=2, seed=3)  # one segment is a plain rollout
+    np.testing.assert_allclose(walking[0].positions, plain[0].positions, atol=1e-5)
     cut = segments[1]["start_frame"]
     np.testing.assert_array_equal(walking[0].positions[:cut], takes[0].positions[:cut])
     assert not np.allclose(walking[0].positions[cut:], takes[0].positions[cut:])

@@ -167,23 +167,36 @@ class Synthesizer:
         )  # fmt: skip
 
     def _sample_timeline(self, timeline, count, seed, seeds, fps, keep_bones, blend_chunks) -> list:
-        from motionsynth.generation.timeline import as_segments, plan
+        from motionsynth.generation.timeline import as_segments, roll
 
         segments = as_segments(timeline)
         labels = [self.labels_for(s.action, s.affect) for s in segments]
         controls = np.stack([self.control(x) for x in labels])  # refuses unknown or missing labels
         if count < 1 or count > 100000:
             raise LabelError(f"count must be between 1 and 100000, got {count}")
+        rng = np.random.default_rng(seed)
+        rates = [self.default_seeds(x, 1, rng)[1] for x in labels]  # each action's training frame rate
         if seeds is None:
             seeds, fps = self.default_seeds(labels[0], count, np.random.default_rng(seed))
         c = self.config.model
-        frames, calls, per_call, records = plan(segments, controls, fps, c.prior, c.future, blend_chunks)
-        control = np.repeat(per_call[None], len(seeds), axis=0)  # (B, calls, Y)
-        generated = self.continue_normalised(seeds, control, calls, seed=seed, keep_bones=keep_bones)
-        sequences = np.concatenate([seeds, generated], axis=1)[:, :frames]
+        noise_size = c.noise if c.kind != "lstm" else 0
+        generator = torch.Generator().manual_seed(seed)
+        correct = self._bone_keeper(seeds) if keep_bones else None
+
+        def call(history: np.ndarray, control: np.ndarray) -> np.ndarray:
+            noise = torch.randn(len(history), noise_size, generator=generator).to(self.device) if noise_size else None
+            with torch.no_grad():
+                x = torch.as_tensor(history, device=self.device)
+                future = self.generator(x, torch.as_tensor(control, device=self.device), noise)
+                future = future if correct is None else correct(future)
+            return future.cpu().numpy()
+
+        out_fps = max(rates)
+        take, records = roll(call, seeds, fps, segments, controls, rates, c.prior, c.future, blend_chunks, out_fps)
         text = ",".join(f"{s.action}{'@' + s.affect if s.affect else ''}:{s.seconds:g}" for s in segments)
         return self.to_motions(
-            sequences, [{"timeline": text}] * len(seeds), [fps] * len(seeds), seed=seed, seed_frames=c.prior,
+            take, [{"timeline": text}] * len(seeds), [out_fps] * len(seeds), seed=seed,
+            seed_frames=int(round(c.prior / fps * out_fps)),
             keep_bones=keep_bones, timeline=records, blend_chunks=blend_chunks,
         )  # fmt: skip
 

@@ -1,8 +1,8 @@
 """Timelines: one continuous motion through several actions and affects.
 
 The generator is autoregressive and conditioned chunk by chunk, so a timeline is a control
-vector per generator call: each segment's control from the first chunk that starts inside it
-(boundaries fall on chunk starts), optionally blended linearly over ``blend_chunks`` chunks.
+vector per generator call (boundaries fall on call starts), optionally blended linearly over
+``blend_chunks`` calls, each call at its segment's own frame rate (``roll``).
 """
 
 from __future__ import annotations
@@ -53,36 +53,58 @@ def as_segments(timeline) -> list[Segment]:
     return out
 
 
-def plan(segments: list[Segment], controls: np.ndarray, fps: float, prior: int, future: int,
-         blend_chunks: int = 0) -> tuple[int, int, np.ndarray, list[dict]]:  # fmt: skip
-    """(frames, generator calls, (calls, Y) control per call, segment records) for segments
-    with one-hot ``controls`` (S, Y) at ``fps``: segment i's control from the first chunk
-    starting at or after its start; records give each segment's frames and seconds."""
+def _at(times: np.ndarray, values: np.ndarray, query: np.ndarray) -> np.ndarray:
+    """(B, T, C) values at ``times`` (T,) linearly interpolated at ``query`` (Q,) -> (B, Q, C);
+    queries outside the times take the nearest end."""
+    query = np.clip(query, times[0], times[-1])
+    right = np.clip(np.searchsorted(times, query, side="left"), 1, len(times) - 1)
+    left = right - 1
+    span = np.maximum(times[right] - times[left], 1e-12)
+    w = ((query - times[left]) / span)[None, :, None]
+    return (1 - w) * values[:, left] + w * values[:, right]
+
+
+def roll(call, seeds: np.ndarray, seed_fps: float, segments: list[Segment], controls: np.ndarray,
+         rates: list[float], prior: int, future: int, blend_chunks: int, out_fps: float
+         ) -> tuple[np.ndarray, list[dict]]:  # fmt: skip
+    """A timeline rolled out at each segment's own frame rate, resampled to ``out_fps``.
+
+    The generator learned each action at the frame rate of its training windows (gait cycles
+    are time-normalised, about 105 fps; other actions 30 fps), so each call runs at its
+    segment's rate: its input is the last ``prior`` frames of the take so far resampled to
+    that rate, its ``future`` frames continue at that rate. ``call(history (B, P, C), control
+    (B, Y)) -> (B, F, C)`` is one generator call. Segment i starts with the first call after
+    the take has covered the segments before it; with ``blend_chunks`` the control moves
+    linearly from the previous segment's over that many calls. Returns the normalised take
+    (B, frames, C) at ``out_fps`` and each segment's start and end (seconds and frames)."""
     if blend_chunks < 0:
         raise LabelError(f"blend_chunks must be 0 or more, got {blend_chunks}")
+    times = np.arange(prior) / seed_fps
+    values = np.asarray(seeds, np.float32)
     ends = np.cumsum([s.seconds for s in segments])
-    frames = int(round(ends[-1] * fps))
-    if frames <= prior:
-        raise LabelError(
-            f"a timeline must last more than its {prior} seed frames ({prior / fps:.2f} s); got {ends[-1]:g} s"
-        )
-    calls = -(-(frames - prior) // future)
-    starts = prior + future * np.arange(calls)  # the frame each call begins
-    owner = np.minimum(np.searchsorted(ends, starts / fps, side="right"), len(segments) - 1)
-    per_call = controls[owner].astype(np.float32)
-    for call in np.flatnonzero(np.diff(owner)) + 1:  # the first call of a new segment
-        for j in range(min(blend_chunks, calls - call)):
-            w = (j + 1) / (blend_chunks + 1)
-            per_call[call + j] = (1 - w) * controls[owner[call - 1]] + w * controls[owner[call]]
-    first_call = [int(np.argmax(owner == i)) if (owner == i).any() else None for i in range(len(segments))]
-    records, start = [], 0
-    for i, segment in enumerate(segments):
-        later = [int(starts[c]) for c in first_call[i + 1 :] if c is not None]
-        end = min(later[0], frames) if later else frames
-        if first_call[i] is None:
+    if ends[-1] <= times[-1]:
+        raise LabelError(f"a timeline must last more than its seed ({times[-1]:.2f} s); got {ends[-1]:g} s")
+    starts = []
+    for i, (segment, rate) in enumerate(zip(segments, rates, strict=True)):
+        starts.append(float(times[-1]) if i else 0.0)
+        calls = 0
+        while times[-1] < ends[i] - 1e-9:
+            history = _at(times, values, times[-1] - np.arange(prior - 1, -1, -1) / rate)
+            w = (calls + 1) / (blend_chunks + 1) if i and calls < blend_chunks else 1.0
+            control = (1 - w) * controls[i - 1] + w * controls[i] if i else controls[i]
+            future_frames = call(
+                history.astype(np.float32), np.repeat(control[None], len(values), 0).astype(np.float32)
+            )
+            times = np.concatenate([times, times[-1] + (np.arange(future) + 1) / rate])
+            values = np.concatenate([values, future_frames], axis=1)
+            calls += 1
+        if not calls:
             raise LabelError(f"timeline segment {i + 1} ({segment.action}, {segment.seconds:g} s) is shorter than one "
-                             f"generator call ({future / fps:.2f} s) and would never be generated")  # fmt: skip
-        records.append({**asdict(segment), "start_frame": start, "end_frame": end,
-                        "start_s": start / fps, "end_s": end / fps})  # fmt: skip
-        start = end
-    return frames, calls, per_call, records
+                             f"generator call ({future / rate:.2f} s at {rate:.4g} fps) and would never be generated")  # fmt: skip
+    frames = int(round(ends[-1] * out_fps))
+    take = _at(times, values, np.arange(frames) / out_fps)
+    bounds = [int(round(t * out_fps)) for t in starts] + [frames]
+    records = [{**asdict(segment), "fps": float(rate), "start_frame": bounds[i], "end_frame": bounds[i + 1],
+                "start_s": bounds[i] / out_fps, "end_s": bounds[i + 1] / out_fps}
+               for i, (segment, rate) in enumerate(zip(segments, rates, strict=True))]  # fmt: skip
+    return take.astype(np.float32), records
