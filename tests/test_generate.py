@@ -149,7 +149,9 @@ def test_a_timeline_is_one_continuous_take(runs, tmp_path, capsys):
     from motionsynth.cli.main import main
 
     synthesizer = Synthesizer.from_run(runs["attention"])
-    rates = {a: synthesizer.default_seeds({"action": a}, 1, np.random.default_rng(0))[1] for a in ("walk", "knock", "throw")}
+    rates = {
+        a: synthesizer.default_seeds({"action": a}, 1, np.random.default_rng(0))[1] for a in ("walk", "knock", "throw")
+    }
     takes = synthesizer.sample(timeline="walk:2,knock:1.5,throw:2", count=2, seed=3)
     fps = max(rates.values())  # the take is written at the highest of its actions' training rates
     frames = int(round(5.5 * fps))

@@ -87,3 +87,23 @@ def test_skeleton_mirror_and_bones():
         BML15.index("tail")
     with pytest.raises(motionsynth.LabelError, match="known skeletons: bml15"):
         motionsynth.get_skeleton("smpl")
+
+
+def test_a_notebook_needs_only_import_motionsynth(tmp_path):
+    """Prepare, train, generate a timeline and save through the top-level names alone."""
+    import motionsynth as ms
+
+    motions = ms.load_many("synthetic:subjects=2,repetitions=1,walks=1")
+    data = ms.save_prepared(ms.prepare(motions, ms.PrepareOptions(test_fraction=0.5), progress=False), tmp_path / "p")
+    run = ms.train(ms.Config.from_toml("smoke"), data, tmp_path / "runs", progress=False)
+    takes = ms.Synthesizer.from_run(run).sample(timeline="walk:2,knock:2", count=2)
+    ms.save(takes, tmp_path / "takes.npz")
+    assert len(ms.load_many(tmp_path / "takes.npz")) == 2 and ms.load_prepared(data).windows.shape[1] == 125
+    assert set(ms.__all__) >= {"Synthesizer", "train", "reproduce", "compare", "evaluate_run", "load", "save"}
+    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
+        ms.nothing  # noqa: B018
+    import subprocess
+    import sys
+
+    light = "import sys, motionsynth; assert 'torch' not in sys.modules; motionsynth.Synthesizer; assert 'torch' in sys.modules"
+    assert subprocess.run([sys.executable, "-c", light], capture_output=True).returncode == 0  # loaded on first use
