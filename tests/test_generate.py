@@ -201,3 +201,26 @@ def test_timeline_mistakes_are_one_clear_error(runs, tmp_path, capsys):
         == 2
     )
     assert "leave out --action and --affect" in capsys.readouterr().err and not (tmp_path / "x.npz").exists()
+
+
+def test_many_motions_are_written_in_shards_and_a_rerun_continues(runs, tmp_path, capsys):
+    from motionsynth.cli.main import main
+
+    args = ["generate", "--run", str(runs["attention"]), "--action", "knock", "--seconds", "2", "--count", "5",
+            "--shard-size", "2"]  # fmt: skip
+    assert main([*args, "--out", str(tmp_path / "x.npz")]) == 2
+    assert "give a folder as --out" in capsys.readouterr().err and not (tmp_path / "x.npz").exists()
+    out = tmp_path / "many"
+    assert main([*args, "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "5 motions in 3 shards of up to 2" in printed and "shard 3/3: 1 motions" in printed
+    first = motionsynth.load_many(out)
+    assert len(first) == 5 and sorted(p.name for p in out.glob("part-*.npz")) == [f"part-0000{i}.npz" for i in range(3)]
+    (out / "part-00001.npz").unlink()  # as if interrupted while writing shard 2: only complete shards remain
+    assert main([*args, "--out", str(out)]) == 0
+    assert "1 shards already there" not in (printed := capsys.readouterr().out) and "2 shards already there" in printed
+    again = motionsynth.load_many(out)
+    for a, b in zip(first, again, strict=True):
+        np.testing.assert_array_equal(a.positions, b.positions)  # the continued run made the same shard
+    assert main([*args[:-1], "3", "--out", str(out)]) == 2  # other settings are refused
+    assert "made with other settings" in capsys.readouterr().err

@@ -46,7 +46,14 @@ def register(commands: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--diagnostics", type=Path, help="also write per-second diagnostics (JSON)")
     parser.add_argument("--device", default="cpu", help="cpu (default), cuda, mps or auto")
-    parser.add_argument("--out", type=Path, required=True, help="output .npz file")
+    parser.add_argument(
+        "--shard-size", type=int, default=1000, metavar="N",
+        help="with more than N motions, generate N at a time in bounded memory and write each batch as its own "
+        "NPZ shard into the --out folder (default 1000); a rerun continues after the last complete shard",
+    )  # fmt: skip
+    parser.add_argument(
+        "--out", type=Path, required=True, help="output .npz file (a folder for more than --shard-size)"
+    )
     parser.set_defaults(handler=run_generate)
 
 
@@ -96,6 +103,10 @@ def run_generate(args: argparse.Namespace) -> int:
     from motionsynth.api import save
     from motionsynth.generation import Synthesizer
 
+    if not 1 <= args.shard_size <= 100000:
+        raise MotionsynthError(f"--shard-size must be between 1 and 100000, got {args.shard_size}")
+    if args.count > args.shard_size:
+        return _generate_shards(args)
     _check_output(args.out, ".npz")
     if args.diagnostics:
         _check_output(args.diagnostics, ".json")
@@ -143,3 +154,77 @@ def run_generate(args: argparse.Namespace) -> int:
             f"diagnostics: {args.diagnostics} (last second of motion 0: bone error {last['bone_length_error']:.3f}, energy {last['motion_energy_m_per_s']:.3f} m/s)"
         )
     return 0
+
+
+def _generate_shards(args: argparse.Namespace) -> int:
+    """More motions than one shard: ``--shard-size`` at a time, each written atomically as
+    ``part-NNNNN.npz`` in the --out folder, so memory stays bounded, an interrupted run leaves
+    only complete shards, and running the same command again continues after them."""
+    import shutil
+    import time
+
+    from motionsynth.api import save
+    from motionsynth.core.atomic import write_bytes_atomic
+    from motionsynth.generation import Synthesizer
+
+    if args.out.suffix.lower() == ".npz":
+        raise MotionsynthError(
+            f"{args.count} motions are written as shards of {args.shard_size}: give a folder as --out, not {args.out.name}"
+        )
+    if args.diagnostics or args.seed_motion or args.seed_from_data:
+        raise MotionsynthError(
+            "sharded generation takes the checkpoint's seeds only (no --diagnostics, --seed-motion, --seed-from-data)"
+        )
+    if not (args.run / "config.json").is_file():
+        raise MotionsynthError(f"{args.run} is not a run folder (no config.json)")
+    synthesizer = Synthesizer.from_run(args.run, device=args.device)
+    settings = {k: str(v) for k, v in vars(args).items() if k not in ("handler", "out", "device")}
+    manifest = args.out / "generate.json"
+    if manifest.is_file() and json.loads(manifest.read_text()) != settings:
+        raise MotionsynthError(f"{args.out} holds shards made with other settings; use another --out")
+    shards = -(-args.count // args.shard_size)
+    probe = _shard(args, synthesizer, 0, min(2, args.count))  # also checks labels and length
+    per_motion = probe[0].positions.nbytes + probe[0].positions.shape[0] * probe[0].positions.shape[1]
+    done = {p.name for p in args.out.glob("part-*.npz")} if args.out.is_dir() else set()
+    left = (shards - len(done)) * min(args.count, args.shard_size) * per_motion
+    args.out.mkdir(parents=True, exist_ok=True)
+    free = shutil.disk_usage(args.out).free
+    if left > 0.95 * free:
+        raise MotionsynthError(
+            f"{args.out}: the motions need about {left / 1e6:.0f} MB and the disk has {free / 1e6:.0f} MB free"
+        )
+    write_bytes_atomic(manifest, json.dumps(settings, indent=1).encode())
+    print(f"{args.count} motions in {shards} shards of up to {args.shard_size} into {args.out} "
+          f"(about {left / 1e6:.0f} MB to write; {len(done)} shards already there)", flush=True)  # fmt: skip
+    started = time.time()
+    made = 0
+    for number in range(shards):
+        name = f"part-{number:05d}.npz"
+        if name in done:
+            continue
+        size = min(args.shard_size, args.count - number * args.shard_size)
+        save(_shard(args, synthesizer, number, size), args.out / name)
+        made += 1
+        elapsed = time.time() - started
+        remaining = elapsed / made * (shards - len(done) - made)
+        print(
+            f"shard {number + 1}/{shards}: {size} motions, {elapsed:.0f} s elapsed, about {remaining:.0f} s to go",
+            flush=True,
+        )
+    print(f"wrote {args.count} motions to {args.out} (read them with motionsynth.load_many('{args.out}'))")
+    return 0
+
+
+def _shard(args, synthesizer, number: int, size: int) -> list:
+    """Shard ``number``'s motions: its own seed (``--seed`` + shard number), so a continued run
+    makes the same shards as an uninterrupted one."""
+    timeline = None
+    if args.timeline is not None:
+        from motionsynth.generation.timeline import parse_timeline
+
+        if args.action or args.affect:
+            raise MotionsynthError("--timeline gives the actions and affects; leave out --action and --affect")
+        timeline = parse_timeline(args.timeline)
+    return synthesizer.sample(action=args.action, affect=args.affect, seconds=args.seconds, count=size,
+                              seed=args.seed + number, keep_bones=args.keep_bones, timeline=timeline,
+                              blend_chunks=args.blend_chunks)  # fmt: skip
