@@ -139,3 +139,11 @@ def test_prepare_and_info_say_what_was_left_out_and_why(tmp_path, capsys):
             'line N: expected N numbers (N joints x N), found N" (reasons per file: ') in out, out  # fmt: skip
     assert main(["data", "info", str(tmp_path / "lib")]) == 0
     assert 'left out 1 of 8 motions: 1 x "unreadable: FILE, line N' in capsys.readouterr().out
+
+
+def test_progress_shows_in_a_log_as_plain_lines(capsys):
+    motions = [recording(a, "neutral", s) for s in range(2) for a in ("walk", "knock")]
+    prepare(motions, progress=True)
+    err = capsys.readouterr().err  # not a terminal here: lines, not a bar
+    assert "segmenting:   0% (motion 1)" not in err and "segmenting: 100% (motion 4), " in err and "s to go" in err
+    assert "\r" not in err

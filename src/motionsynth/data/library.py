@@ -14,10 +14,10 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from motionsynth.core.errors import DataError, LabelError, MotionsynthError
 from motionsynth.core.motion import Motion
+from motionsynth.core.progress import track
 from motionsynth.data.synthetic.library import synthetic_marker
 from motionsynth.formats import FORMATS, read_file
 from motionsynth.formats.ptd import ACTION_CODES, AFFECT_CODES, MotionFormatWarning, parse_bml_name, read_ptd
@@ -87,7 +87,7 @@ def read_library(
     subjects = _check_values("subject", subjects, known_subjects)
     scan = LibraryScan(motions=[])
     synthetic = synthetic_marker(root) is not None
-    for path, info in tqdm(named, desc="reading library", unit="file", disable=not progress or None, leave=False):
+    for path, info in track(named, "reading library", "file", progress):
         if info is None:
             scan.skipped.append(
                 (

@@ -15,11 +15,11 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from motionsynth.core.atomic import atomic_directory
 from motionsynth.core.errors import DataError, LabelError, MotionsynthError
 from motionsynth.core.motion import Motion
+from motionsynth.core.progress import track
 from motionsynth.core.skeleton import Skeleton
 from motionsynth.data.augment import mirror as mirror_motion
 from motionsynth.data.dataset import ControlSpec, PairDataset
@@ -151,9 +151,7 @@ def segment_all(
 ) -> tuple[list[Motion], list[dict]]:
     """All windows of all motions, and the motions that gave none (with the reason)."""
     pieces, skipped = [], []
-    for number, motion in enumerate(
-        tqdm(motions, desc="segmenting", unit="motion", disable=not progress or None, leave=False)
-    ):
+    for number, motion in enumerate(track(motions, "segmenting", "motion", progress)):
         if "action" not in motion.labels or not motion.subject:
             skipped.append({"source": motion.source, "reason": f"no {'action' if motion.subject else 'subject'} label"})
             continue

@@ -24,9 +24,9 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 import torch.nn.functional as F
-from tqdm.auto import tqdm
 
 from motionsynth.core.errors import ConfigError, DataError
+from motionsynth.core.progress import Bar, track
 from motionsynth.models import MotionCNN
 from motionsynth.models.recognition import StackedMotionCNN
 
@@ -108,7 +108,7 @@ def train_sequential(
 ) -> list[np.ndarray]:
     """Train each task's model alone; returns each task's predicted labels on its test clips."""
     predictions = []
-    for task in tqdm(tasks, desc="classifiers", unit="model", disable=not progress or None, leave=False):
+    for task in track(tasks, "classifiers", "model", progress):
         model, mean, std = _fit(pool, task, config)
         predictions.append(_predict(model, pool, task, mean, std))
     return predictions
@@ -134,7 +134,7 @@ def train_batched(
     """Train the tasks' models together, ``config.chunk`` at a time; same results as sequential."""
     predictions: list[np.ndarray] = []
     chunks = [tasks[i : i + config.chunk] for i in range(0, len(tasks), config.chunk)]
-    bar = tqdm(total=len(chunks) * config.steps, desc=desc, unit="step", disable=not progress or None, leave=False)
+    bar = Bar(len(chunks) * config.steps, desc, "step", progress)
     for chunk in chunks:
         predictions.extend(_train_chunk(pool, chunk, config, bar))
     bar.close()

@@ -29,6 +29,7 @@ from tqdm import tqdm
 
 from motionsynth.core.atomic import write_bytes_atomic
 from motionsynth.core.errors import ConfigError, MotionsynthError
+from motionsynth.core.progress import PlainProgress
 from motionsynth.core.skeleton import Skeleton
 from motionsynth.data.dataset import ControlSpec, pose_sequences_to_motions
 from motionsynth.data.normalise import Normaliser
@@ -308,25 +309,6 @@ def _loop(session: Session, run: Path, start: int, progress: bool) -> None:
         bar.close()
         if writer is not None:
             writer.close()
-
-
-class PlainProgress:
-    """A line about every 5 % of an iteration count or a time budget, whichever comes first,
-    with the elapsed time and an estimate of what remains: progress that shows in a log."""
-
-    def __init__(self, label: str, total: int, seconds: float = 0.0, stream=None) -> None:
-        self.label, self.total, self.seconds, self.stream = label, total, seconds, stream
-        self.shown = -1
-
-    def update(self, step: int, elapsed: float, last: bool = False) -> None:
-        fraction = max(step / self.total, elapsed / self.seconds if self.seconds else 0.0)
-        tick = int(min(fraction, 1.0) * 20)
-        if tick <= self.shown and not last:
-            return
-        self.shown = tick
-        remaining = elapsed * (1 - fraction) / fraction if 0 < fraction < 1 and not last else 0.0
-        print(f"{self.label}: {min(fraction, 1.0):4.0%} (iteration {step}), {elapsed:.0f} s elapsed, "
-              f"about {remaining:.0f} s to go", file=self.stream, flush=True)  # fmt: skip
 
 
 def _gather_random(session: Session) -> list[dict] | None:

@@ -15,6 +15,7 @@ import numpy as np
 from motionsynth.core.atomic import atomic_path
 from motionsynth.core.errors import MotionsynthError
 from motionsynth.core.motion import Motion
+from motionsynth.core.progress import track
 
 ANIMATION_SUFFIXES = (".mp4", ".gif")
 STRIP_SUFFIXES = (".png", ".pdf")
@@ -65,7 +66,6 @@ def render_animation(
     if not motions:
         raise MotionsynthError("nothing to render")
     plt = _pyplot()
-    from tqdm import tqdm
 
     duration = max(m.duration for m in motions)
     count = max(1, int(duration * fps))
@@ -89,7 +89,7 @@ def render_animation(
         clock = ax.text2D(0.02, 0.02, "", transform=ax.transAxes, fontsize=7)
         artists.append((motion, lines, clock))
     frames = []
-    for k in tqdm(range(count), desc="rendering", unit="frame", disable=not progress or None, leave=False):
+    for k in track(range(count), "rendering", "frame", progress):
         t = k / fps
         for motion, lines, clock in artists:
             pose = motion.positions[min(int(t * motion.fps), motion.num_frames - 1)]

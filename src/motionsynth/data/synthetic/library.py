@@ -21,12 +21,12 @@ from pathlib import Path
 
 import numpy as np
 from scipy.ndimage import uniform_filter1d
-from tqdm import tqdm
 
 from motionsynth.core.atomic import atomic_directory, write_bytes_atomic
 from motionsynth.core.errors import ConfigError
 from motionsynth.core.gaps import fill_gaps
 from motionsynth.core.motion import Motion
+from motionsynth.core.progress import Bar
 from motionsynth.core.skeleton import BML15
 from motionsynth.data.synthetic import variants
 from motionsynth.data.synthetic.actions import AFFECTS, arm_action, walk
@@ -211,7 +211,7 @@ def _per_subject(work, spec: SyntheticSpec, extra: tuple, progress: bool, worker
     """Run ``work(spec, subject, *extra)`` for every subject, in order, on up to ``workers``
     processes (default: the machine's cores); a progress bar counts subjects."""
     workers = max(1, min(workers or os.cpu_count() or 1, spec.subjects))
-    bar = tqdm(total=spec.subjects, desc="synthesising", unit="subject", disable=not progress or None, leave=False)
+    bar = Bar(spec.subjects, "synthesising", "subject", progress)
     try:
         if workers == 1:
             for subject in range(spec.subjects):
