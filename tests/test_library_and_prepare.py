@@ -141,9 +141,20 @@ def test_prepare_and_info_say_what_was_left_out_and_why(tmp_path, capsys):
     assert 'left out 1 of 8 motions: 1 x "unreadable: FILE, line N' in capsys.readouterr().out
 
 
-def test_progress_shows_in_a_log_as_plain_lines(capsys):
-    motions = [recording(a, "neutral", s) for s in range(2) for a in ("walk", "knock")]
-    prepare(motions, progress=True)
-    err = capsys.readouterr().err  # not a terminal here: lines, not a bar
-    assert "segmenting:   0% (motion 1)" not in err and "segmenting: 100% (motion 4), " in err and "s to go" in err
-    assert "\r" not in err
+def test_progress_shows_in_a_log_as_plain_lines():
+    import io
+
+    from motionsynth.core.progress import Bar
+
+    log = io.StringIO()  # not a terminal: lines, not a bar
+    bar = Bar(40, "segmenting", "motion", stream=log, min_seconds=0.0)
+    for _ in range(40):
+        bar.update()
+    lines = log.getvalue().splitlines()
+    assert lines[-1].startswith("segmenting: 100% (motion 40), ") and lines[-1].endswith("s to go")
+    assert 15 <= len(lines) <= 21 and "\r" not in log.getvalue()  # about one line per 5 %
+    quiet = io.StringIO()
+    bar = Bar(40, "segmenting", "motion", stream=quiet)  # a quick step prints nothing
+    for _ in range(40):
+        bar.update()
+    assert quiet.getvalue() == ""

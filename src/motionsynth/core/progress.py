@@ -31,9 +31,13 @@ class PlainProgress:
 
 class Bar:
     """``update(n)`` and ``close()``, shown as a tqdm bar on a terminal and as plain lines in a
-    log or a pipe (on stderr, as tqdm); nothing when ``enabled`` is false."""
+    log or a pipe (on stderr, as tqdm); nothing when ``enabled`` is false. Plain lines start
+    once ``min_seconds`` have passed, so quick steps (and one-line errors) stay quiet."""
 
-    def __init__(self, total: int, desc: str, unit: str, enabled: bool = True, stream=None) -> None:
+    def __init__(
+        self, total: int, desc: str, unit: str, enabled: bool = True, stream=None, min_seconds: float = 2.0
+    ) -> None:
+        self.min_seconds = min_seconds
         stream = stream or sys.stderr
         terminal = enabled and hasattr(stream, "isatty") and stream.isatty()
         self.bar = tqdm(total=total, desc=desc, unit=unit, leave=False, file=stream) if terminal else None
@@ -45,7 +49,9 @@ class Bar:
         if self.bar is not None:
             self.bar.update(n)
         elif self.plain is not None:
-            self.plain.update(self.count, time.perf_counter() - self.started, self.count >= self.plain.total)
+            elapsed = time.perf_counter() - self.started
+            if elapsed >= self.min_seconds:
+                self.plain.update(self.count, elapsed, self.count >= self.plain.total)
 
     def close(self) -> None:
         if self.bar is not None:
