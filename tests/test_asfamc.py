@@ -177,3 +177,16 @@ def test_mutated_files_raise_only_format_errors(tmp_path, data):
     except MotionFormatError:
         return
     assert motion.positions.ndim == 3
+
+
+def test_an_asf_elsewhere_and_a_frame_rate_from_the_command_line(tmp_path, capsys):
+    from motionsynth.cli.main import main
+
+    write_pair(tmp_path)
+    motions = tmp_path / "motions"
+    motions.mkdir()
+    (tmp_path / "7_01.amc").rename(motions / "7_01.amc")
+    assert main(["data", "info", str(motions), "--json"]) == 2
+    assert "cannot tell which skeleton it uses" in capsys.readouterr().err
+    assert main(["data", "info", str(motions), "--asf", str(tmp_path / "7.asf"), "--source-fps", "30", "--json"]) == 0
+    assert __import__("json").loads(capsys.readouterr().out)["fps"] == [30.0]

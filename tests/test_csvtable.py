@@ -104,3 +104,23 @@ def test_a_folder_of_csv_files_gets_labels_from_names_and_a_table(walk, tmp_path
     (tmp_path / "labels.csv").write_text("name,action\nx,y\n")
     assert main(["data", "info", str(tmp_path)]) == 2
     assert "labels.csv: a labels table needs columns file, subject, action" in capsys.readouterr().err
+
+
+def test_reading_options_on_the_command_line(walk, tmp_path, capsys):
+    from motionsynth.cli.main import main
+
+    names = [f"J{i}" for i in range(15)]
+    folder = tmp_path / "tables"
+    folder.mkdir()
+    (folder / "p1_wave_1.csv").write_text(other_table(walk, names, scale=1000.0, y_up=True, time=False))
+    (tmp_path / "map.toml").write_text("\n".join(f'{j} = "J{i}"' for i, j in enumerate(BML15.joint_names)))
+    args = ["data", "info", str(folder), "--pattern", "{subject}_{action}_{rep}", "--json"]
+    assert main(args) == 2 and "has no time_s column, so its frame rate is unknown: pass fps" in capsys.readouterr().err
+    options = ["--source-fps", "60", "--joint-map", str(tmp_path / "map.toml"), "--up", "y", "--unit", "mm"]
+    assert main([*args, *options]) == 0
+    info = __import__("json").loads(capsys.readouterr().out)
+    assert info["fps"] == [60.0] and info["label_counts"]["action"] == {"wave": 1}
+    back = motionsynth.load(folder / "p1_wave_1.csv", fps=60, joint_map=tmp_path / "map.toml", up="y", unit="mm")
+    np.testing.assert_allclose(back.positions, walk.positions, atol=1e-5)
+    with pytest.raises(motionsynth.MotionsynthError, match="unknown reading option 'speed'"):
+        motionsynth.load(folder / "p1_wave_1.csv", speed=2)

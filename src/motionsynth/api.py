@@ -13,9 +13,7 @@ from motionsynth.formats import read_file, write_file
 __all__ = ["is_synthetic_spec", "load", "load_many", "save"]
 
 
-def load(
-    path: str | Path, skeleton: str | None = None, *, unit_scale: float | None = None, asf: str | Path | None = None
-) -> Motion:
+def load(path: str | Path, skeleton: str | None = None, **options) -> Motion:
     """One motion from a PTD, BVH, AMC or single-motion NPZ file.
 
     Args:
@@ -24,21 +22,22 @@ def load(
         unit_scale: BVH and AMC: metres per file unit (BVH: None infers it from stature; AMC:
             None reads the ASF's units).
         asf: AMC only: its skeleton file (default: ``<subject>.asf`` or the only ASF beside it).
+        fps, joint_map, up, unit: see :func:`motionsynth.formats.read_file`.
     """
-    motions = read_file(path, skeleton, unit_scale=unit_scale, asf=asf)
+    motions = read_file(path, skeleton, **options)
     if len(motions) != 1:
         raise MotionsynthError(f"{path} holds {len(motions)} motions; use load_many")
     return motions[0]
 
 
-def load_many(path: str | Path, skeleton: str | None = None) -> list[Motion]:
+def load_many(path: str | Path, skeleton: str | None = None, **options) -> list[Motion]:
     """Every motion in a folder, a multi-motion NPZ, one file, or the built-in synthetic library.
 
     A folder holding ``.ptd`` files is read as the Body Movement Library (files that cannot be
     used are left out; ``motionsynth data info`` lists them); other folders yield every file of
     a known type. ``"synthetic:subjects=30,seed=0"`` builds the synthetic library.
     """
-    return scan_motions(path, skeleton, progress=False)[0]
+    return scan_motions(path, skeleton, progress=False, read_options=options)[0]
 
 
 def save(motions: Motion | Sequence[Motion], path: str | Path) -> None:

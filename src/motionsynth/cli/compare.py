@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from motionsynth.cli.reading import add_reading_options, reading_options
 from motionsynth.core.atomic import check_parent
 
 
@@ -26,8 +27,11 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--data",
         type=Path,
-        help="a prepared folder or a motion library folder (default: the built-in synthetic library)",
+        help="a prepared folder, a Body Movement Library folder, an NPZ or other motion file, or a folder of motion "
+        "files (default: the built-in synthetic library)",
     )
+    parser.add_argument("--pattern", help="as in 'data prepare': labels and subject from file names")
+    add_reading_options(parser)
     parser.add_argument("--models", help="comma-separated subset of the preset's models (default: all of them)")
     parser.add_argument(
         "--set", action="append", default=[], metavar="MODEL:KEY=VALUE",
@@ -41,5 +45,6 @@ def run_compare(args: argparse.Namespace) -> int:
 
     check_parent(args.out)
     models = [m.strip() for m in args.models.split(",") if m.strip()] if args.models else None
-    compare(args.out, preset=args.preset, data=args.data, models=models, overrides=args.set)
+    compare(args.out, preset=args.preset, data=args.data, models=models, overrides=args.set, pattern=args.pattern,
+            read_options=reading_options(args))  # fmt: skip
     return 0

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from motionsynth.api import load
+from motionsynth.cli.reading import add_reading_options, reading_options
 from motionsynth.core.errors import MotionsynthError
 from motionsynth.data.library import SYNTHETIC_PREFIX
 
@@ -44,6 +45,7 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="labels and subject from file names in a folder of BVH / AMC / CSV / NPZ files, e.g. "
         "'{subject}_{action}_{rep}' (a labels.csv beside the files is read too: file, subject, action[, affect])",
     )
+    add_reading_options(info)
     info.set_defaults(handler=run_info)
 
     prep = sub.add_parser(
@@ -79,6 +81,7 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="labels and subject from file names in a folder of BVH / AMC / CSV / NPZ files, e.g. "
         "'{subject}_{action}_{rep}' (a labels.csv beside the files is read too: file, subject, action[, affect])",
     )
+    add_reading_options(prep)
     prep.set_defaults(handler=run_prepare)
 
     synth = sub.add_parser(
@@ -117,16 +120,18 @@ def register(commands: argparse._SubParsersAction) -> None:
     cal.set_defaults(handler=run_calibrate)
 
 
-def _scan(path: str, pattern: str | None = None, **filters) -> tuple[list, list, list]:
+def _scan(
+    path: str, pattern: str | None = None, read_options: dict | None = None, **filters
+) -> tuple[list, list, list]:
     from motionsynth.data.library import scan_motions
 
-    return scan_motions(path, pattern=pattern, **filters)
+    return scan_motions(path, pattern=pattern, read_options=read_options, **filters)
 
 
 def run_info(args: argparse.Namespace) -> int:
     from motionsynth.data.library import left_out, summarise
 
-    motions, skipped, notes = _scan(args.path, args.pattern)
+    motions, skipped, notes = _scan(args.path, args.pattern, reading_options(args))
     summary = {"path": args.path, **summarise(motions, skipped, notes)}
     if args.json:
         print(json.dumps(summary, indent=2))
@@ -169,7 +174,12 @@ def run_prepare(args: argparse.Namespace) -> int:
     if args.out.exists() and not args.force:
         raise MotionsynthError(f"{args.out} already exists; choose another --out or pass --force")
     motions, skipped, _ = _scan(
-        args.path, args.pattern, subjects=args.subjects, actions=args.actions, affects=args.affects
+        args.path,
+        args.pattern,
+        reading_options(args),
+        subjects=args.subjects,
+        actions=args.actions,
+        affects=args.affects,
     )
     data = prepare(motions, options, source=args.path)
     data.manifest["skipped"] = [{"source": f, "reason": r} for f, r in skipped] + data.manifest["skipped"]

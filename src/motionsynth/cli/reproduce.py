@@ -6,6 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
+from motionsynth.cli.reading import add_reading_options, reading_options
 from motionsynth.core.atomic import check_parent, write_bytes_atomic
 
 
@@ -39,6 +40,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--pattern", help="as in 'data prepare': labels and subject from file names, e.g. '{subject}_{action}_{rep}'"
     )  # fmt: skip
+    add_reading_options(parser)
     parser.add_argument(
         "--label",
         default="action",
@@ -76,7 +78,8 @@ def run_reproduce(args: argparse.Namespace) -> int:
 
     check_parent(args.out)
     reproduce(args.out, preset=args.preset, data=args.data, label=args.label, strict=args.strict,
-              scarcity_generators=args.scarcity_generators, window_modes=tuple(args.window_mode), pattern=args.pattern)  # fmt: skip
+              scarcity_generators=args.scarcity_generators, window_modes=tuple(args.window_mode), pattern=args.pattern,
+              read_options=reading_options(args))  # fmt: skip
     return 0
 
 

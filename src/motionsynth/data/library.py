@@ -134,7 +134,13 @@ def is_synthetic_spec(text: str) -> bool:
 
 
 def scan_motions(
-    path: str | Path, skeleton: str | None = None, *, pattern: str | None = None, progress: bool = True, **filters
+    path: str | Path,
+    skeleton: str | None = None,
+    *,
+    pattern: str | None = None,
+    read_options: dict | None = None,
+    progress: bool = True,
+    **filters,
 ) -> tuple[list[Motion], list, list]:
     """(motions, skipped (file, reason), notes) of a Body Movement Library folder (its own
     file-name labels and checks), an NPZ or other motion file, a folder of motion files (BVH,
@@ -144,7 +150,8 @@ def scan_motions(
     a file-name ``pattern`` such as ``"{subject}_{action}_{rep}"``, then from a ``labels.csv``
     beside them (columns ``file``, ``subject``, ``action`` and optionally ``affect``; ``file``
     relative to the folder or a bare name), each overriding the one before.
-    ``filters``: subjects, actions, affects to keep (None keeps all)."""
+    ``read_options``: passed to :func:`motionsynth.formats.read_file` (fps, asf, joint_map,
+    up, unit, unit_scale). ``filters``: subjects, actions, affects to keep (None keeps all)."""
     text = str(path)
     if is_synthetic_spec(text):
         from motionsynth.data.synthetic import load_synthetic_spec
@@ -157,8 +164,9 @@ def scan_motions(
         if path.is_dir() and any(path.rglob("*.ptd")):
             scan = read_library(path, progress=progress, **filters)
             return scan.motions, scan.skipped, scan.notes
+        options = read_options or {}
         if path.is_file():
-            motions = read_file(path, skeleton)
+            motions = read_file(path, skeleton, **options)
         else:
             files = sorted(p for p in path.rglob("*") if p.suffix.lower() in FORMATS and p.name != "labels.csv")
             if not files:
@@ -168,7 +176,7 @@ def scan_motions(
             for f in files:
                 named = parse_pattern(pattern, f) if pattern else {}
                 rows = table.get(f.relative_to(path).as_posix(), table.get(f.name, {}))
-                motions += [_labelled(m, {**named, **rows}) for m in read_file(f, skeleton)]
+                motions += [_labelled(m, {**named, **rows}) for m in read_file(f, skeleton, **options)]
     wanted = [(filters.get("subjects"), lambda m: m.subject), (filters.get("actions"), lambda m: m.labels.get("action")),
               (filters.get("affects"), lambda m: m.labels.get("affect"))]  # fmt: skip
     keep = [m for m in motions if all(not values or get(m) in values for values, get in wanted)]

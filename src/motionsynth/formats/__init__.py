@@ -7,7 +7,7 @@ metres, Z up (docs/conventions.md).
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from motionsynth.core.errors import MotionFormatError, MotionsynthError
@@ -67,23 +67,41 @@ def _to_skeleton(motion: Motion, skeleton: str | None) -> Motion:
     return map_to_bml15(motion)
 
 
-def read_file(
-    path: str | Path, skeleton: str | None = None, *, unit_scale: float | None = None, asf: str | Path | None = None
-) -> list[Motion]:
-    """All motions in one file; ``skeleton="bml15"`` maps other skeletons onto the library's;
-    ``asf``: the skeleton of an AMC file (default: the ASF beside it)."""
+READ_OPTIONS = ("unit_scale", "asf", "fps", "joint_map", "up", "unit")
+
+
+def read_file(path: str | Path, skeleton: str | None = None, **options) -> list[Motion]:
+    """All motions in one file; ``skeleton="bml15"`` maps other skeletons onto the library's.
+
+    ``options``, each used by the formats it applies to and ignored by the others (so a folder
+    of mixed files reads with one set): ``unit_scale`` (BVH, AMC: metres per file unit),
+    ``asf`` (AMC: its skeleton file), ``fps`` (the frame rate of formats that carry none: PTD,
+    read as 60 Hz otherwise; AMC, 120 Hz; CSV without a time column), ``joint_map``, ``up``,
+    ``unit`` (CSV: docs/formats.md)."""
     path = Path(path)
     if not path.exists():
         raise MotionsynthError(f"{path} does not exist")
     if path.is_dir():
         raise MotionsynthError(f"{path} is a folder; use load_many for folders")
+    unknown = sorted(set(options) - set(READ_OPTIONS))
+    if unknown:
+        raise MotionsynthError(f"unknown reading option {unknown[0]!r}; valid: {', '.join(READ_OPTIONS)}")
+    given = {k: v for k, v in options.items() if v is not None}
     fmt = format_for(path)
-    if unit_scale is not None and path.suffix.lower() == ".bvh":
-        motions = [read_bvh(path, unit_scale=unit_scale)]
-    elif path.suffix.lower() == ".amc" and (asf is not None or unit_scale is not None):
-        motions = [read_amc(path, asf=asf, unit_scale=unit_scale)]
+    suffix = path.suffix.lower()
+    if suffix == ".bvh" and "unit_scale" in given:
+        motions = [read_bvh(path, unit_scale=given["unit_scale"])]
+    elif suffix == ".amc" and given.keys() & {"asf", "unit_scale", "fps"}:
+        keep = {k: given[k] for k in ("asf", "unit_scale", "fps") if k in given}
+        motions = [read_amc(path, **keep)]
+    elif suffix == ".csv" and given.keys() & {"fps", "joint_map", "up", "unit"}:
+        motions = [read_csv(path, **{k: given[k] for k in ("fps", "joint_map", "up", "unit") if k in given})]
     else:
         motions = fmt.read(path)
+        if suffix == ".ptd" and "fps" in given:
+            motions = [
+                replace(m, fps=float(given["fps"]), metadata={**m.metadata, "fps_source": "given"}) for m in motions
+            ]
     return [_to_skeleton(m, skeleton) for m in motions]
 
 
@@ -100,4 +118,4 @@ def write_file(motions: Motion | Sequence[Motion], path: str | Path) -> None:
     fmt.write(items, path)
 
 
-__all__ = ["FORMATS", "Format", "format_for", "map_to_bml15", "read_file", "write_file"]
+__all__ = ["FORMATS", "READ_OPTIONS", "Format", "format_for", "map_to_bml15", "read_file", "write_file"]

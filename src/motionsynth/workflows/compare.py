@@ -110,9 +110,12 @@ def compare(
     data: str | Path | None = None,
     models: list[str] | None = None,
     overrides: list[str] = (),
+    pattern: str | None = None,
+    read_options: dict | None = None,
     progress: bool = True,
 ) -> dict:
-    """Train, measure and rank the preset's models; returns scoreboard.json's content."""
+    """Train, measure and rank the preset's models; returns scoreboard.json's content.
+    ``pattern`` and ``read_options``: how ``data`` files are read (data/library.py::scan_motions)."""
     table = presets()
     if preset not in table:
         raise ConfigError(f"unknown compare preset {preset!r}; valid: {', '.join(table)}")
@@ -130,11 +133,14 @@ def compare(
     out = Path(out)
     motions = None  # read before anything is written, so that unreadable data leave nothing behind
     if data is not None and not (Path(data) / "manifest.json").is_file() and not (out / "prepared").is_dir():
-        motions = _motions(data, progress)
+        motions = _motions(data, progress, pattern, read_options)
     out.mkdir(parents=True, exist_ok=True)
     stages = Stages(out, p, progress)
     source = str(Path(data).resolve()) if data else f"synthetic:subjects={p.subjects},seed=0"
-    _check_settings(out, {"preset": preset, "source": source, "overrides": sorted(overrides)})
+    settings = {"preset": preset, "source": source, "overrides": sorted(overrides)}
+    if pattern or read_options:
+        settings.update(pattern=pattern, read_options=dict(read_options or {}))
+    _check_settings(out, settings)
     stages.say(f"[1/5] data ({source})")
     prepared_path = _data(stages, data, source, motions)
     prepared = load_prepared(prepared_path)
@@ -215,10 +221,10 @@ def _check_settings(out: Path, settings: dict) -> None:
         write_bytes_atomic(path, json.dumps(settings).encode())
 
 
-def _motions(data, progress: bool) -> list:
+def _motions(data, progress: bool, pattern: str | None = None, read_options: dict | None = None) -> list:
     from motionsynth.data.library import scan_motions
 
-    motions = scan_motions(data, progress=progress)[0]
+    motions = scan_motions(data, pattern=pattern, read_options=read_options, progress=progress)[0]
     if not motions:
         raise DataError(f"--data {data}: no motions could be read from it")
     return motions

@@ -50,6 +50,7 @@ def reproduce(
     scarcity_generators: str = "subset",
     window_modes: tuple[str, ...] = (),
     pattern: str | None = None,
+    read_options: dict | None = None,
     progress: bool = True,
 ) -> dict:
     """Run (or continue) every stage into ``out``; returns results.json's content."""
@@ -70,7 +71,7 @@ def reproduce(
     source = str(Path(data).resolve()) if data else f"synthetic:subjects={p.subjects},seed=0"
     rank, world = distributed_world()
     ctx = Context(out, p, label, strict, progress, source, scarcity_generators, rank=rank, world=world,
-                  window_modes=tuple(window_modes), pattern=pattern)  # fmt: skip
+                  window_modes=tuple(window_modes), pattern=pattern, read_options=dict(read_options or {}))  # fmt: skip
     if world > 1:
         import torch.distributed as dist
 
@@ -139,13 +140,14 @@ def _check_settings(ctx: Context) -> None:
     whose first stage never finished (e.g. unreadable --data) takes the new ones."""
     settings = {"preset": ctx.preset.name, "label": ctx.label, "strict": ctx.strict, "source": ctx.source,
                 "scarcity_generators": ctx.scarcity_generators, "window_modes": list(ctx.window_modes),
-                "pattern": ctx.pattern}  # fmt: skip
+                "pattern": ctx.pattern, "read_options": ctx.read_options}  # fmt: skip
     path = ctx.out / "settings.json"
     if path.is_file() and (ctx.out / "data" / "prepared").is_dir():
         before = json.loads(path.read_text())
         before.setdefault("scarcity_generators", "full")  # folders from before the options
         before.setdefault("window_modes", [])
         before.setdefault("pattern", None)
+        before.setdefault("read_options", {})
         if before != settings:
             changed = ", ".join(f"{k} {before.get(k)!r} -> {v!r}" for k, v in settings.items() if before.get(k) != v)
             raise ConfigError(f"{ctx.out} holds a reproduction with other settings ({changed}); use a new --out")

@@ -23,6 +23,7 @@ class Context:
     data_stamp: str = ""  # of data/prepared/windows.npz
     window_modes: tuple[str, ...] = ()  # --window-mode values (data/prepare.py::parse_window_modes)
     pattern: str | None = None  # --pattern: labels from file names (data/library.py::parse_pattern)
+    read_options: dict = field(default_factory=dict)  # formats.read_file options (--source-fps, --asf, ...)
     timings: dict = field(default_factory=dict)
     rank: int = 0
     world: int = 1

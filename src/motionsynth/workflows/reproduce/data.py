@@ -32,7 +32,9 @@ def prepared_windows(ctx: Context, data: str | Path | None) -> PreparedData:
 
         motions = load_synthetic(SyntheticSpec(subjects=ctx.preset.subjects), progress=ctx.progress)
     else:
-        motions, skipped, _ = scan_motions(data, pattern=ctx.pattern, progress=ctx.progress)
+        motions, skipped, _ = scan_motions(
+            data, pattern=ctx.pattern, read_options=ctx.read_options, progress=ctx.progress
+        )
         if not motions:
             raise DataError(f"--data {data}: no motions could be read from it")
     options = PrepareOptions(**parse_window_modes(ctx.window_modes))

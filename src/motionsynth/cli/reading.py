@@ -1,0 +1,33 @@
+"""The options every command that reads motion files shares (formats that carry no frame rate,
+AMC skeletons, CSV columns)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_reading_options(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("reading motion files")
+    group.add_argument(
+        "--source-fps",
+        dest="read_fps",
+        type=float,
+        metavar="HZ",
+        help="frame rate of files that carry none (PTD: 60 otherwise, AMC: 120, CSV without a time column)",
+    )
+    group.add_argument("--asf", type=Path, help="the ASF skeleton of AMC files (default: <subject>.asf beside each)")
+    group.add_argument(
+        "--joint-map",
+        type=Path,
+        metavar="TOML",
+        help='CSV: bml15_joint = "column name" lines, for joint names the built-in map does not know',
+    )
+    group.add_argument("--up", choices=("z", "y"), help="CSV: the up axis (default z)")
+    group.add_argument("--unit", choices=("m", "cm", "mm"), help="CSV: the unit of the coordinates (default m)")  # fmt: skip
+
+
+def reading_options(args: argparse.Namespace) -> dict:
+    """The options given, for ``read_file`` / ``scan_motions(read_options=...)``."""
+    pairs = {"fps": args.read_fps, "asf": args.asf, "joint_map": args.joint_map, "up": args.up, "unit": args.unit}
+    return {k: (str(v) if isinstance(v, Path) else v) for k, v in pairs.items() if v is not None}
