@@ -224,3 +224,19 @@ def test_many_motions_are_written_in_shards_and_a_rerun_continues(runs, tmp_path
         np.testing.assert_array_equal(a.positions, b.positions)  # the continued run made the same shard
     assert main([*args[:-1], "3", "--out", str(out)]) == 2  # other settings are refused
     assert "made with other settings" in capsys.readouterr().err
+
+
+def test_an_affect_conditioned_run_seeds_from_the_affect_asked_for(runs, tmp_path):
+    from motionsynth.training.run import prepared_path
+
+    run = train(Config.from_toml("smoke", ["data.control=['action', 'affect']", "train.iterations=2"]),
+                prepared_path(runs["attention"]), tmp_path, progress=False)  # fmt: skip
+    synthesizer = Synthesizer.from_run(run)
+    bank = synthesizer.payload["seeds"]["combined"]
+    assert set(bank) == {f"{a}|{f}" for a in ("knock", "lift", "throw", "walk") for f in ("neutral", "sad")}
+    assert {x["affect"] for x in bank["walk|sad"]["labels"]} == {"sad"}
+    seeds, _ = synthesizer.default_seeds({"action": "walk", "affect": "sad"}, 6, np.random.default_rng(0))
+    stored = bank["walk|sad"]["prior"].numpy()
+    assert all(any(np.array_equal(s, t) for t in stored) for s in seeds)  # only sad walks seed a sad walk
+    sad = synthesizer.sample(action="walk", affect="sad", seconds=2, count=2)
+    assert sad[0].labels == {"action": "walk", "affect": "sad"}

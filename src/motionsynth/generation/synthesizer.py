@@ -94,8 +94,18 @@ class Synthesizer:
     def default_seeds(
         self, labels: Mapping[str, str], count: int, rng: np.random.Generator
     ) -> tuple[np.ndarray, float]:
-        """``count`` training seeds stored in the checkpoint for these labels, and their fps."""
+        """``count`` training seeds stored in the checkpoint for these labels, and their fps:
+        seeds of exactly these labels where the checkpoint keeps them per combination (runs
+        conditioned on several fields), else of the first field's value."""
         bank = self.payload.get("seeds", {})
+        fields = bank.get("fields", [])
+        combined = bank.get("combined", {})
+        if combined and all(f in labels for f in fields):
+            key = "|".join(str(labels[f]) for f in fields)
+            if key in combined:
+                entry = combined[key]
+                prior = entry["prior"].numpy()
+                return prior[rng.integers(0, len(prior), size=count)], float(entry["fps"])
         field = bank.get("field")
         key = labels.get(field) if field else None
         if key is None or key not in bank.get("values", {}):

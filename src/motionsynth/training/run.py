@@ -150,21 +150,31 @@ SEEDS_PER_LABEL = 8
 
 def _seed_bank(session: Session) -> dict:
     """A few normalised training seeds (P, C) and the median fps per value of the first
-    control field, so that a checkpoint alone can generate."""
+    control field, and per combination of all control fields (``combined``, keyed
+    ``"walk|sad"``), so that a checkpoint alone can generate, with seeds of the very labels
+    asked for."""
     source, spec = session.source, session.spec
     field = spec.fields[0]
-    bank = {}
-    for value in spec.vocab[field]:
-        index = np.flatnonzero(source.labels[field] == value)
-        if index.size == 0:
-            continue
+
+    def entry(index: np.ndarray) -> dict:
         chosen = index[np.linspace(0, index.size - 1, min(SEEDS_PER_LABEL, index.size)).astype(int)]
-        bank[value] = {
+        return {
             "prior": source.windows[chosen, : session.config.model.prior].cpu(),
             "labels": [{f: str(source.labels[f][i]) for f in source.labels} for i in chosen],
             "fps": float(np.median(source.fps[index])),
         }
-    return {"field": field, "values": bank}
+
+    bank = {}
+    for value in spec.vocab[field]:
+        index = np.flatnonzero(source.labels[field] == value)
+        if index.size:
+            bank[value] = entry(index)
+    combined = {}
+    if len(spec.fields) > 1:
+        keys = np.array(["|".join(str(source.labels[f][i]) for f in spec.fields) for i in range(len(source.fps))])
+        for key in sorted(set(keys.tolist())):
+            combined[key] = entry(np.flatnonzero(keys == key))
+    return {"field": field, "values": bank, "fields": list(spec.fields), "combined": combined}
 
 
 def _broadcast(value, context: Context):
