@@ -46,3 +46,20 @@ def test_render_cli_and_bad_output(tmp_path, motions, capsys):
     with pytest.raises(MotionsynthError, match="nothing to render"):
         pose_strip([], tmp_path / "x.png")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.npz", "s.png"]
+
+
+def test_a_takes_poses_are_labelled_with_their_segment():
+    from motionsynth.viz.render import segment_label
+    from tests.helpers import recording
+
+    walk = recording("walk", "neutral", 0)
+    take = walk.with_positions(walk.positions, metadata={"timeline": [
+        {"action": "walk", "affect": None, "start_s": 0.0, "end_s": 2.0},
+        {"action": "knock", "affect": "sad", "start_s": 2.0, "end_s": walk.duration}]})  # fmt: skip
+    assert [segment_label(take, t) for t in (0.0, 1.99, 2.0, walk.duration)] == [
+        "\nwalk",
+        "\nwalk",
+        "\nknock@sad",
+        "\nknock@sad",
+    ]
+    assert segment_label(walk, 1.0) == ""  # not a take

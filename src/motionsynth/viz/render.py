@@ -127,6 +127,14 @@ def _write_frames(frames: list[np.ndarray], out: Path, fps: float) -> None:
                     writer.append_data(frame[: height - height % 2, : width - width % 2])
 
 
+def segment_label(motion: Motion, seconds: float) -> str:
+    """For a timeline's take, the action (and affect) of the segment at ``seconds`` ("" else)."""
+    for segment in motion.metadata.get("timeline", []):
+        if segment["start_s"] <= seconds < segment["end_s"] or seconds >= segment["end_s"] == motion.duration:
+            return f"\n{segment['action']}" + (f"@{segment['affect']}" if segment.get("affect") else "")
+    return ""
+
+
 def pose_strip(
     motions: Sequence[Motion],
     out: str | Path,
@@ -155,7 +163,9 @@ def pose_strip(
                     color=_colour(motion, (a, b)),
                     lw=1.5,
                 )
-            ax.text(k * spacing, p[..., 2].min() - 0.12, f"{t:.1f} s", fontsize=6, ha="center")
+            ax.text(
+                k * spacing, p[..., 2].min() - 0.12, f"{t:.1f} s{segment_label(motion, t)}", fontsize=6, ha="center"
+            )
         ax.set_title(_title(motion, titles[i] if titles else None), fontsize=9, loc="left")
         ax.set_aspect("equal")
         ax.axis("off")
