@@ -240,3 +240,31 @@ def test_an_affect_conditioned_run_seeds_from_the_affect_asked_for(runs, tmp_pat
     assert all(any(np.array_equal(s, t) for t in stored) for s in seeds)  # only sad walks seed a sad walk
     sad = synthesizer.sample(action="walk", affect="sad", seconds=2, count=2)
     assert sad[0].labels == {"action": "walk", "affect": "sad"}
+
+
+def test_seed_motions_temperature_and_weights(runs, tmp_path):
+    walk = recording("walk", "neutral", 2)
+    synthesizer = Synthesizer.from_run(runs["attention"])
+    from_motion = synthesizer.sample(action="walk", seconds=2, count=2, seeds=walk, seed=4)
+    seeds, fps = synthesizer.seeds_from(walk, {"action": "walk"}, 2)  # what generate --seed-motion uses
+    same = synthesizer.sample(action="walk", seconds=2, count=2, seeds=seeds, fps=fps, seed=4)
+    np.testing.assert_array_equal(from_motion[0].positions, same[0].positions)
+    still = [synthesizer.sample(action="walk", seconds=2, count=1, seeds=seeds[:1], fps=fps, seed=s, temperature=0.0)
+             for s in (1, 2)]  # fmt: skip
+    np.testing.assert_array_equal(still[0][0].positions, still[1][0].positions)  # no noise: one motion
+    noisy = [synthesizer.sample(action="walk", seconds=2, count=1, seeds=seeds[:1], fps=fps, seed=s) for s in (1, 2)]
+    assert not np.allclose(noisy[0][0].positions, noisy[1][0].positions)
+    with pytest.raises(LabelError, match="temperature must be 0 or more"):
+        synthesizer.sample(action="walk", temperature=-1)
+    averaged = train(Config.from_toml("smoke", ["train.ema=0.5"]), training_data(runs), tmp_path, progress=False)
+    a, r = Synthesizer.from_run(averaged), Synthesizer.from_run(averaged, weights="raw")
+    assert (a.weights, r.weights, synthesizer.weights) == ("average", "raw", "raw")  # smoke keeps no average
+    key = next(k for k in a.generator.state_dict() if k.endswith("weight"))
+    assert not np.allclose(a.generator.state_dict()[key], r.generator.state_dict()[key])
+    assert a.sample(action="walk", seconds=2)[0].metadata["weights"] == "average"
+
+
+def training_data(runs):
+    from motionsynth.training.run import prepared_path
+
+    return prepared_path(runs["attention"])

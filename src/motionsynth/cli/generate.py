@@ -44,6 +44,16 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="after each generator call, rescale every bone to its length in the seed (directions kept), so "
         "bone-length drift cannot compound over long horizons; off by default (the network's own output)",
     )
+    parser.add_argument(
+        "--temperature",
+        type=float,
+        default=1.0,
+        help="spread of the generator's noise: 1 as trained (default), 0 its mean motion, above 1 wilder",
+    )
+    parser.add_argument(
+        "--weights", choices=("average", "raw"), default="average",
+        help="the generator's weight average (default, when the run kept one) or its raw weights",
+    )  # fmt: skip
     parser.add_argument("--diagnostics", type=Path, help="also write per-second diagnostics (JSON)")
     parser.add_argument("--device", default="cpu", help="cpu (default), cuda, mps or auto")
     parser.add_argument(
@@ -70,17 +80,8 @@ def _seeds(args, synthesizer, labels):
 
     if args.seed_motion:
         from motionsynth.api import load
-        from motionsynth.data.preprocess import canonicalise, resample
 
-        _, fps = synthesizer.default_seeds(labels, 1, np.random.default_rng(0))
-        motion = resample(canonicalise(load(args.seed_motion, skeleton="bml15")), fps)
-        prior = synthesizer.config.model.prior
-        if motion.num_frames < prior:
-            raise MotionsynthError(
-                f"{args.seed_motion}: {motion.num_frames} frames at {fps:g} fps; a seed needs {prior}"
-            )
-        seed = synthesizer.normaliser.transform(motion.positions[:prior]).reshape(1, prior, -1)
-        return np.repeat(seed, args.count, axis=0), fps
+        return synthesizer.seeds_from(load(args.seed_motion, skeleton="bml15"), labels, args.count)
     if args.seed_from_data:
         from motionsynth.data.prepare import load_prepared
         from motionsynth.training.run import prepared_path
@@ -112,7 +113,7 @@ def run_generate(args: argparse.Namespace) -> int:
         _check_output(args.diagnostics, ".json")
     if not (args.run / "config.json").is_file():
         raise MotionsynthError(f"{args.run} is not a run folder (no config.json)")
-    synthesizer = Synthesizer.from_run(args.run, device=args.device)
+    synthesizer = Synthesizer.from_run(args.run, device=args.device, weights=args.weights)
     timeline = None
     if args.timeline is not None:
         from motionsynth.generation.timeline import parse_timeline
@@ -135,6 +136,7 @@ def run_generate(args: argparse.Namespace) -> int:
         keep_bones=args.keep_bones,
         timeline=timeline,
         blend_chunks=args.blend_chunks,
+        temperature=args.temperature,
     )
     save(motions, args.out)
     print(
@@ -177,7 +179,7 @@ def _generate_shards(args: argparse.Namespace) -> int:
         )
     if not (args.run / "config.json").is_file():
         raise MotionsynthError(f"{args.run} is not a run folder (no config.json)")
-    synthesizer = Synthesizer.from_run(args.run, device=args.device)
+    synthesizer = Synthesizer.from_run(args.run, device=args.device, weights=args.weights)
     settings = {k: str(v) for k, v in vars(args).items() if k not in ("handler", "out", "device")}
     manifest = args.out / "generate.json"
     if manifest.is_file() and json.loads(manifest.read_text()) != settings:
@@ -227,4 +229,4 @@ def _shard(args, synthesizer, number: int, size: int) -> list:
         timeline = parse_timeline(args.timeline)
     return synthesizer.sample(action=args.action, affect=args.affect, seconds=args.seconds, count=size,
                               seed=args.seed + number, keep_bones=args.keep_bones, timeline=timeline,
-                              blend_chunks=args.blend_chunks)  # fmt: skip
+                              blend_chunks=args.blend_chunks, temperature=args.temperature)  # fmt: skip

@@ -19,7 +19,9 @@ from motionsynth.training.run import read_run
 class Synthesizer:
     """A trained generator with its normaliser, control vocabulary and skeleton."""
 
-    def __init__(self, run: str | Path, device: str = "cpu", step: int | None = None) -> None:
+    def __init__(self, run: str | Path, device: str = "cpu", step: int | None = None, weights: str = "average") -> None:
+        if weights not in ("average", "raw"):
+            raise LabelError(f"weights must be 'average' or 'raw', got {weights!r}")
         self.run = Path(run)
         self.config, self.normaliser, self.spec, self.skeleton, payload = read_run(self.run, step)
         self.payload = payload
@@ -27,13 +29,23 @@ class Synthesizer:
         self.device = select_device(device)
         self.generator = build_generator(self.config.model).to(self.device)
         networks = payload["trainer"]["networks"]
-        self.generator.load_state_dict(networks.get("generator_ema", networks["generator"]))
+        self.weights = "average" if weights == "average" and "generator_ema" in networks else "raw"
+        self.generator.load_state_dict(networks["generator_ema" if self.weights == "average" else "generator"])
         self.generator.eval()
 
     @classmethod
-    def from_run(cls, run: str | Path, device: str = "cpu", step: int | None = None) -> Synthesizer:
-        """The run's generator at its latest checkpoint (or at ``step``)."""
-        return cls(run, device, step)
+    def from_run(
+        cls, run: str | Path, device: str = "cpu", step: int | None = None, weights: str = "average"
+    ) -> Synthesizer:
+        """The run's generator at its latest checkpoint (or at ``step``); ``weights``:
+        "average" (the weight average, when the run kept one; the default) or "raw".
+
+        Example::
+
+            synthesizer = motionsynth.Synthesizer.from_run("quickstart/runs/00000-improved")
+            walks = synthesizer.sample(action="walk", seconds=30, count=4, temperature=0.5)
+        """
+        return cls(run, device, step, weights)
 
     def control(self, labels: Mapping[str, str]) -> np.ndarray:
         """(Y,) one-hot control for labels such as {"action": "walk"}; unknown ones list the valid."""
@@ -45,7 +57,13 @@ class Synthesizer:
         return self.spec.encode(labels)
 
     def continue_normalised(
-        self, prior: np.ndarray, control: np.ndarray, steps: int, seed: int = 0, keep_bones: bool = False
+        self,
+        prior: np.ndarray,
+        control: np.ndarray,
+        steps: int,
+        seed: int = 0,
+        keep_bones: bool = False,
+        temperature: float = 1.0,
     ) -> np.ndarray:
         """Normalised seeds (B, P, C) and controls (B, Y), or one per call (B, steps, Y), ->
         (B, steps * F, C) generated frames.
@@ -57,8 +75,9 @@ class Synthesizer:
         generator = torch.Generator().manual_seed(seed)
         prior_t = torch.as_tensor(prior, dtype=torch.float32, device=self.device)
         control_t = torch.as_tensor(control, dtype=torch.float32, device=self.device)
+        scale = temperature
         noise = (
-            (lambda _: torch.randn(len(prior_t), noise_size, generator=generator).to(self.device))
+            (lambda _: scale * torch.randn(len(prior_t), noise_size, generator=generator).to(self.device))
             if noise_size
             else None
         )
@@ -116,6 +135,23 @@ class Synthesizer:
         prior = entry["prior"].numpy()
         return prior[rng.integers(0, len(prior), size=count)], float(entry["fps"])
 
+    def seeds_from(self, motion, labels: Mapping[str, str], count: int = 1) -> tuple[np.ndarray, float]:
+        """Normalised seeds (count, P, C) from a real Motion's first P frames, prepared as the
+        training windows were: mapped to bml15, canonicalised, resampled to the labels' training
+        frame rate (as ``generate --seed-motion`` does); and that rate."""
+        from motionsynth.data.preprocess import canonicalise, resample
+        from motionsynth.formats.jointmap import map_to_bml15
+
+        _, fps = self.default_seeds(labels, 1, np.random.default_rng(0))
+        moved = resample(canonicalise(map_to_bml15(motion)), fps)
+        prior = self.config.model.prior
+        if moved.num_frames < prior:
+            raise LabelError(
+                f"{motion.source or 'the seed motion'}: {moved.num_frames} frames at {fps:g} fps; a seed needs {prior}"
+            )
+        seed = self.normaliser.transform(moved.positions[:prior]).reshape(1, prior, -1)
+        return np.repeat(seed, count, axis=0), fps
+
     def sample(
         self,
         *,
@@ -129,14 +165,18 @@ class Synthesizer:
         keep_bones: bool = False,
         timeline=None,
         blend_chunks: int = 0,
+        temperature: float = 1.0,
     ) -> list:
         """``count`` motions of ``seconds`` (seed frames included) for the given labels, or
         through a ``timeline`` of actions and affects as one continuous take.
 
         Args:
-            seeds: normalised seeds (count, P, C); default: training seeds stored in the
-                checkpoint for the labels (a timeline: its first segment's). ``fps`` is the
-                seeds' frame rate.
+            seeds: a real Motion whose first frames seed every sample (prepared as the
+                training windows were: :meth:`seeds_from`), or normalised seeds (count, P, C)
+                at ``fps``; default: training seeds stored in the checkpoint for the labels
+                (a timeline: its first segment's).
+            temperature: the spread of the generator's noise (1: as trained; 0: its mean
+                motion; a deterministic LSTM ignores it).
             keep_bones: hold bone lengths at the seed's (see ``continue_normalised``).
             timeline: ``"walk:4,knock:3,walk@sad:5"`` (seconds per segment), or Segments /
                 (action, seconds[, affect]) tuples; replaces action, affect and seconds.
@@ -152,8 +192,13 @@ class Synthesizer:
             from motionsynth.generation import Synthesizer
             take = Synthesizer.from_run(run).sample(timeline="walk:4,knock:3,walk:4", count=2)
         """
+        if not (np.isfinite(temperature) and temperature >= 0):
+            raise LabelError(f"temperature must be 0 or more, got {temperature}")
+        if seeds is not None and hasattr(seeds, "positions"):  # a Motion
+            first = as_first_labels(timeline, action, affect, self)
+            seeds, fps = self.seeds_from(seeds, first, count)
         if timeline is not None:
-            return self._sample_timeline(timeline, count, seed, seeds, fps, keep_bones, blend_chunks)
+            return self._sample_timeline(timeline, count, seed, seeds, fps, keep_bones, blend_chunks, temperature)
         labels = self.labels_for(action, affect)
         one_hot = self.control(labels)  # refuses missing fields, listing their valid values
         if count < 1 or count > 100000:
@@ -169,14 +214,15 @@ class Synthesizer:
             )
         steps = -(-(frames - c.prior) // c.future)
         control = np.repeat(one_hot[None], len(seeds), axis=0)
-        generated = self.continue_normalised(seeds, control, steps, seed=seed, keep_bones=keep_bones)
+        generated = self.continue_normalised(seeds, control, steps, seed=seed, keep_bones=keep_bones,
+                                             temperature=temperature)  # fmt: skip
         sequences = np.concatenate([seeds, generated], axis=1)[:, :frames]
         return self.to_motions(
             sequences, [dict(labels)] * len(seeds), [fps] * len(seeds), seed=seed, seed_frames=c.prior,
-            keep_bones=keep_bones,
+            keep_bones=keep_bones, temperature=temperature, weights=self.weights,
         )  # fmt: skip
 
-    def _sample_timeline(self, timeline, count, seed, seeds, fps, keep_bones, blend_chunks) -> list:
+    def _sample_timeline(self, timeline, count, seed, seeds, fps, keep_bones, blend_chunks, temperature) -> list:
         from motionsynth.generation.timeline import as_segments, roll
 
         segments = as_segments(timeline)
@@ -194,7 +240,8 @@ class Synthesizer:
         correct = self._bone_keeper(seeds) if keep_bones else None
 
         def call(history: np.ndarray, control: np.ndarray) -> np.ndarray:
-            noise = torch.randn(len(history), noise_size, generator=generator).to(self.device) if noise_size else None
+            noise = (temperature * torch.randn(len(history), noise_size, generator=generator)).to(self.device) \
+                if noise_size else None  # fmt: skip
             with torch.no_grad():
                 x = torch.as_tensor(history, device=self.device)
                 future = self.generator(x, torch.as_tensor(control, device=self.device), noise)
@@ -207,7 +254,8 @@ class Synthesizer:
         return self.to_motions(
             take, [{"timeline": text}] * len(seeds), [out_fps] * len(seeds), seed=seed,
             seed_frames=int(round(c.prior / fps * out_fps)),
-            keep_bones=keep_bones, timeline=records, blend_chunks=blend_chunks,
+            keep_bones=keep_bones, timeline=records, blend_chunks=blend_chunks, temperature=temperature,
+            weights=self.weights,
         )  # fmt: skip
 
     def to_motions(self, sequences: np.ndarray, labels: list[dict], fps: list[float], **metadata) -> list:
@@ -216,6 +264,17 @@ class Synthesizer:
         return pose_sequences_to_motions(
             sequences, self.normaliser, self.skeleton, fps=fps, labels=labels, metadata=info
         )
+
+
+def as_first_labels(timeline, action, affect, synthesizer: Synthesizer) -> dict:
+    """The labels whose training frame rate a seed motion is resampled to: the timeline's first
+    segment's, or the action and affect asked for."""
+    if timeline is not None:
+        from motionsynth.generation.timeline import as_segments
+
+        first = as_segments(timeline)[0]
+        return synthesizer.labels_for(first.action, first.affect)
+    return synthesizer.labels_for(action, affect)
 
 
 def generate_for_windows(synthesizer: Synthesizer, data, index: np.ndarray, seed: int = 0) -> np.ndarray:
