@@ -35,7 +35,8 @@ def classify(
     mine = [j for j in jobs if j.protocol == protocol]
     stamp = value_stamp({"generators": sorted((j.folder, generated[j.name].stamp) for j in mine),
                          "data": ctx.data_stamp, "classifier": asdict(p.classifier),
-                         "label": ctx.label, "scarcity_generators": ctx.scarcity_generators})  # fmt: skip
+                         "label": ctx.label,
+                         "scarcity_generators": ctx.scarcity_generators if protocol == "loso" else None})  # fmt: skip
     path = ctx.out / "classify" / f"{protocol}.json"
     fresh = read_if_fresh(path, stamp)
     if fresh is not None:
