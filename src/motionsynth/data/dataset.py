@@ -17,7 +17,7 @@ FUTURE_FRAMES = 25
 
 @dataclass(frozen=True)
 class ControlSpec:
-    """The control vector: one-hot fields concatenated in ``fields`` order (NOTES.md point 8).
+    """The control vector: one-hot fields concatenated in ``fields`` order (docs/deviations.md).
 
     ``vocab[field]`` lists that field's values in one-hot order.
     """

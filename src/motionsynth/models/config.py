@@ -16,8 +16,8 @@ class ModelConfig:
 
     ``channels`` (C = 3J) and ``control`` (Y) come from the data; ``prior`` and ``future`` are
     the paper's T = 25 frames. ``attention=False`` is the WGAN-GP ablation; ``noise`` is the
-    size of the noise vector at the bottleneck (0 = the deterministic literal model, NOTES.md
-    point 4); ``residual=True`` makes the generator predict offsets from the last seed frame.
+    size of the noise vector at the bottleneck (0 = the deterministic literal model;
+    docs/deviations.md); ``residual=True`` makes the generator predict offsets from the last seed frame.
     ``kind="kinematic"`` is the improved, skeleton-exact generator (models/kinematic.py).
     """
 

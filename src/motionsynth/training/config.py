@@ -32,7 +32,7 @@ class LossConfig:
     skeleton: float = 1.0
     blend: float = 1.0
     classification: float = 1.0
-    skeleton_form: str = "length"  # "length" (default, NOTES.md point 3), "relative", or "vector" (Eq. 9 literally)
+    skeleton_form: str = "length"  # "length" (default: docs/deviations.md), "relative", or "vector" (Eq. 9 literally)
     blend_form: str = "position"  # "position" (Eq. 10) or "velocity" (first frame vs the seed's constant-velocity step)
 
     def __post_init__(self) -> None:

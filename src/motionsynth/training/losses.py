@@ -16,12 +16,12 @@ from motionsynth.core.errors import check_shape
 def critic_loss(
     real_scores: torch.Tensor, fake_scores: torch.Tensor, penalty: torch.Tensor, weight: float
 ) -> torch.Tensor:
-    """Eq. 6 with the standard WGAN-GP sign (NOTES.md point 2): E[D(f)] - E[D(r)] + lambda * L_gp."""
+    """Eq. 6 with the standard WGAN-GP sign (docs/deviations.md): E[D(f)] - E[D(r)] + lambda * L_gp."""
     return fake_scores.mean() - real_scores.mean() + weight * penalty
 
 
 def interpolate(real: torch.Tensor, fake: torch.Tensor, epsilon: torch.Tensor) -> torch.Tensor:
-    """Alg. 1 line 7 as corrected (NOTES.md point 1): m_hat = eps * r + (1 - eps) * f, one eps per sample."""
+    """Alg. 1 line 7 as corrected (a typo in the paper; docs/deviations.md): m_hat = eps * r + (1 - eps) * f, one eps per sample."""
     check_shape("epsilon", epsilon, (real.shape[0],))
     e = epsilon.view(-1, *([1] * (real.dim() - 1)))
     return e * real + (1 - e) * fake
@@ -60,7 +60,7 @@ def skeleton_loss(
         reference: (B, J, 3) the first frame of the real seed, metres.
         future: (B, T, J, 3) generated frames, metres.
         form: ``"length"`` compares bone lengths |len(x_0^s) - len(z_t^s)| (the text's stated
-            purpose, our default, NOTES.md point 3); ``"relative"`` divides each bone's
+            purpose, our default, docs/deviations.md); ``"relative"`` divides each bone's
             difference by its reference length, so short bones count as much as long ones;
             ``"vector"`` is Eq. 9 literally, ||x_0^s - z_t^s||, which also penalises every limb
             rotation.

@@ -224,7 +224,7 @@ class AdversarialTrainer(Trainer):
         classifier are frozen and used without their distributed wrappers."""
         w = self.config.loss
         prior, _, control = self._batch()
-        reference = self._metres(prior[:, :1])[:, 0]  # frame 0 of the real seed (NOTES.md point 5)
+        reference = self._metres(prior[:, :1])[:, 0]  # frame 0 of the real seed (docs/deviations.md)
         with torch.no_grad():
             seed = self.networks["generator"](prior, control, self._noise(len(prior)))
         critic, classifier = self.networks["critic"], self.networks["classifier"]

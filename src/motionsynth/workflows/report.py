@@ -15,7 +15,7 @@ import numpy as np
 
 from motionsynth.core.atomic import write_bytes_atomic
 
-# Table I of the paper (F1 %, mean, std over folds): NOTES.md.
+# Table I of the paper (F1 %, mean, std over folds).
 PAPER_TABLE = {
     ("loso", "real"): ((92, 7), (83, 14), (81, 11), (99, 3)),
     ("loso", "real+attention"): ((92, 8), (85, 9), (79, 15), (99, 3)),
