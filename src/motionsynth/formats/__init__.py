@@ -24,8 +24,17 @@ from motionsynth.formats.ptd import read_ptd, write_ptd
 @dataclass(frozen=True)
 class Format:
     name: str
-    read: Callable[[Path], list[Motion]]
+    read: Callable[..., list[Motion]]  # read(path, **options): only the ``options`` below, where given
     write: Callable[[list[Motion], Path], None] | None
+    options: tuple[str, ...] = ()  # the reading options (READ_OPTIONS) this format uses
+
+
+def _read_ptd(path: Path, fps: float | None = None) -> list[Motion]:
+    """PTD carries no frame rate: 60 Hz (the library's), or ``fps`` when given."""
+    motion = read_ptd(path)
+    if fps is None:
+        return [motion]
+    return [replace(motion, fps=float(fps), metadata={**motion.metadata, "fps_source": "given"})]
 
 
 def _one(write, kind: str):
@@ -42,12 +51,14 @@ def _one(write, kind: str):
 
 
 FORMATS: dict[str, Format] = {
-    ".ptd": Format("PTD (Body Movement Library)", lambda p: [read_ptd(p)], _one(write_ptd, "PTD")),
-    ".bvh": Format("BVH (Biovision hierarchy)", lambda p: [read_bvh(p)], None),
-    ".amc": Format("AMC (Acclaim motion, skeleton from the ASF beside it)", lambda p: [read_amc(p)], None),
-    ".csv": Format("CSV table (frame, time_s, <joint>_x, ...)", lambda p: [read_csv(p)], _one(write_csv, "CSV")),
+    ".ptd": Format("PTD (Body Movement Library)", _read_ptd, _one(write_ptd, "PTD"), ("fps",)),
+    ".bvh": Format("BVH (Biovision hierarchy)", lambda p, **o: [read_bvh(p, **o)], None, ("unit_scale",)),
+    ".amc": Format("AMC (Acclaim motion, skeleton from the ASF beside it)", lambda p, **o: [read_amc(p, **o)], None,
+                   ("asf", "fps", "unit_scale")),
+    ".csv": Format("CSV table (frame, time_s, <joint>_x, ...)", lambda p, **o: [read_csv(p, **o)],
+                   _one(write_csv, "CSV"), ("fps", "joint_map", "up", "unit")),
     ".npz": Format("motionsynth NPZ", read_npz, write_npz),
-}
+}  # fmt: skip
 
 
 def format_for(path: Path) -> Format:
@@ -86,22 +97,8 @@ def read_file(path: str | Path, skeleton: str | None = None, **options) -> list[
     unknown = sorted(set(options) - set(READ_OPTIONS))
     if unknown:
         raise MotionsynthError(f"unknown reading option {unknown[0]!r}; valid: {', '.join(READ_OPTIONS)}")
-    given = {k: v for k, v in options.items() if v is not None}
     fmt = format_for(path)
-    suffix = path.suffix.lower()
-    if suffix == ".bvh" and "unit_scale" in given:
-        motions = [read_bvh(path, unit_scale=given["unit_scale"])]
-    elif suffix == ".amc" and given.keys() & {"asf", "unit_scale", "fps"}:
-        keep = {k: given[k] for k in ("asf", "unit_scale", "fps") if k in given}
-        motions = [read_amc(path, **keep)]
-    elif suffix == ".csv" and given.keys() & {"fps", "joint_map", "up", "unit"}:
-        motions = [read_csv(path, **{k: given[k] for k in ("fps", "joint_map", "up", "unit") if k in given})]
-    else:
-        motions = fmt.read(path)
-        if suffix == ".ptd" and "fps" in given:
-            motions = [
-                replace(m, fps=float(given["fps"]), metadata={**m.metadata, "fps_source": "given"}) for m in motions
-            ]
+    motions = fmt.read(path, **{k: v for k, v in options.items() if v is not None and k in fmt.options})
     return [_to_skeleton(m, skeleton) for m in motions]
 
 
