@@ -117,6 +117,8 @@ def test_reading_options_on_the_command_line(walk, tmp_path, capsys):
     args = ["data", "info", str(folder), "--pattern", "{subject}_{action}_{rep}", "--json"]
     assert main(args) == 2 and "has no time_s column, so its frame rate is unknown: pass fps" in capsys.readouterr().err
     options = ["--source-fps", "60", "--joint-map", str(tmp_path / "map.toml"), "--up", "y", "--unit", "mm"]
+    assert main([*args, "--joint-map", str(tmp_path / "nope.toml")]) == 2  # checked even where no file needs it
+    assert "--joint-map" in (err := capsys.readouterr().err) and "nope.toml does not exist" in err
     assert main([*args, *options]) == 0
     info = __import__("json").loads(capsys.readouterr().out)
     assert info["fps"] == [60.0] and info["label_counts"]["action"] == {"wave": 1}

@@ -30,7 +30,6 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="a prepared folder, a Body Movement Library folder, an NPZ or other motion file, or a folder of motion "
         "files (default: the built-in synthetic library)",
     )
-    parser.add_argument("--pattern", help="as in 'data prepare': labels and subject from file names")
     add_reading_options(parser)
     parser.add_argument("--models", help="comma-separated subset of the preset's models (default: all of them)")
     parser.add_argument(

@@ -40,11 +40,6 @@ def register(commands: argparse._SubParsersAction) -> None:
         "path", help=f"a Body Movement Library folder, a motion file, or '{SYNTHETIC_PREFIX}subjects=30,seed=0'"
     )
     info.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
-    info.add_argument(
-        "--pattern",
-        help="labels and subject from file names in a folder of BVH / AMC / CSV / NPZ files, e.g. "
-        "'{subject}_{action}_{rep}' (a labels.csv beside the files is read too: file, subject, action[, affect])",
-    )
     add_reading_options(info)
     info.set_defaults(handler=run_info)
 
@@ -76,11 +71,6 @@ def register(commands: argparse._SubParsersAction) -> None:
     prep.add_argument("--actions", type=names, help="keep only these actions")
     prep.add_argument("--affects", type=names, help="keep only these affects")
     prep.add_argument("--force", action="store_true", help="replace --out if it exists")
-    prep.add_argument(
-        "--pattern",
-        help="labels and subject from file names in a folder of BVH / AMC / CSV / NPZ files, e.g. "
-        "'{subject}_{action}_{rep}' (a labels.csv beside the files is read too: file, subject, action[, affect])",
-    )
     add_reading_options(prep)
     prep.set_defaults(handler=run_prepare)
 

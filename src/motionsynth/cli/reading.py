@@ -1,5 +1,5 @@
-"""The options every command that reads motion files shares (formats that carry no frame rate,
-AMC skeletons, CSV columns)."""
+"""The options every command that reads motion files shares: labels from file names, formats
+that carry no frame rate, AMC skeletons, CSV columns."""
 
 from __future__ import annotations
 
@@ -9,6 +9,11 @@ from pathlib import Path
 
 def add_reading_options(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("reading motion files")
+    group.add_argument(
+        "--pattern",
+        help="labels and subject from file names in a folder of BVH / AMC / CSV / NPZ files, e.g. "
+        "'{subject}_{action}_{rep}' (a labels.csv beside the files is read too: file, subject, action[, affect])",
+    )
     group.add_argument(
         "--source-fps",
         dest="read_fps",
@@ -28,6 +33,13 @@ def add_reading_options(parser: argparse.ArgumentParser) -> None:
 
 
 def reading_options(args: argparse.Namespace) -> dict:
-    """The options given, for ``read_file`` / ``scan_motions(read_options=...)``."""
+    """The options given, for ``read_file`` / ``scan_motions(read_options=...)`` (``--pattern``
+    is ``args.pattern``); a named file that does not exist is refused here, as no format may
+    read it."""
+    from motionsynth.core.errors import MotionsynthError
+
+    for flag, path in (("--asf", args.asf), ("--joint-map", args.joint_map)):
+        if path is not None and not path.is_file():
+            raise MotionsynthError(f"{flag} {path} does not exist")
     pairs = {"fps": args.read_fps, "asf": args.asf, "joint_map": args.joint_map, "up": args.up, "unit": args.unit}
     return {k: (str(v) if isinstance(v, Path) else v) for k, v in pairs.items() if v is not None}

@@ -37,9 +37,6 @@ def register(commands: argparse._SubParsersAction) -> None:
         metavar="MODE[:ACTION,...]",
         help="as in 'data prepare': slide, cycle or normalise (short clips of one repetition), per action",
     )
-    parser.add_argument(
-        "--pattern", help="as in 'data prepare': labels and subject from file names, e.g. '{subject}_{action}_{rep}'"
-    )  # fmt: skip
     add_reading_options(parser)
     parser.add_argument(
         "--label",
