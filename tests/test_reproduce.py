@@ -215,6 +215,9 @@ def test_bad_input_is_one_line(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
     assert main(["reproduce", "--data", str(tmp_path / "nothing"), "--out", str(tmp_path / "r")]) == 2
     assert "--data" in (err := capsys.readouterr().err) and "does not exist" in err
+    (tmp_path / "broken.csv").write_text("frame,time_s,a_x,a_y,a_z\n0,0,1,2,nan\n")
+    assert main(["reproduce", "--data", str(tmp_path / "broken.csv"), "--out", str(tmp_path / "r")]) == 2
+    assert "joint coordinates must be finite numbers" in capsys.readouterr().err  # and no folder (below)
     assert main(["reproduce", "--window-mode", "stretch", "--out", str(tmp_path / "r")]) == 2
     assert "the mode must be one of slide, cycle, normalise" in capsys.readouterr().err
     assert main(["evaluate", "--run", str(tmp_path), "--out", str(tmp_path / "m.json")]) == 2

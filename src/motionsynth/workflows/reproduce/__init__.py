@@ -29,7 +29,7 @@ from motionsynth.training.distributed import init_group
 from motionsynth.training.distributed import world as distributed_world
 from motionsynth.workflows.reproduce.classifiers import classify, set_name
 from motionsynth.workflows.reproduce.context import Context, file_stamp
-from motionsynth.workflows.reproduce.data import describe, prepared_windows
+from motionsynth.workflows.reproduce.data import describe, is_prepared, prepared_windows, read_motions
 from motionsynth.workflows.reproduce.evaluate import evaluate_run
 from motionsynth.workflows.reproduce.generators import jobs, protocols, run_jobs
 from motionsynth.workflows.reproduce.metrics import evaluate_generator, evaluate_models
@@ -66,12 +66,16 @@ def reproduce(
         )
     parse_window_modes(window_modes)  # a bad mode fails before anything is written
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     p = PRESETS[preset]
     source = str(Path(data).resolve()) if data else f"synthetic:subjects={p.subjects},seed=0"
     rank, world = distributed_world()
     ctx = Context(out, p, label, strict, progress, source, scarcity_generators, rank=rank, world=world,
                   window_modes=tuple(window_modes), pattern=pattern, read_options=dict(read_options or {}))  # fmt: skip
+    scanned = None  # the user's data are read before anything is written: unreadable data leave nothing behind
+    if ctx.main and data is not None and not is_prepared(ctx):
+        ctx.say(f"[1/5] data ({source})")
+        scanned = ctx.timed("data", read_motions, ctx, data)
+    out.mkdir(parents=True, exist_ok=True)
     if world > 1:
         import torch.distributed as dist
 
@@ -81,8 +85,9 @@ def reproduce(
         _check_settings(ctx)
     ctx.barrier()
     started = time.time()
-    ctx.say(f"[1/5] data ({source})")
-    windows = _timed(ctx, "data", prepared_windows, ctx, data) if ctx.main else None
+    if scanned is None:
+        ctx.say(f"[1/5] data ({source})")
+    windows = ctx.timed("data", prepared_windows, ctx, data, scanned) if ctx.main else None
     ctx.barrier()
     windows = windows if windows is not None else prepared_windows(ctx, data)  # the other ranks read rank 0's
     ctx.data_stamp = file_stamp(out / "data" / "prepared" / "windows.npz")
@@ -94,7 +99,7 @@ def reproduce(
     generated = run_jobs(ctx, windows, todo)
     ctx.say("[3/5] classifiers")
     classification = {
-        protocol: _timed(ctx, "classifiers", classify, ctx, protocol, plan, windows, generated, todo, list(evaluated))
+        protocol: ctx.timed("classifiers", classify, ctx, protocol, plan, windows, generated, todo, list(evaluated))
         for protocol, plan in plans.items()
     }
     ctx.say("[4/5] metrics and rollouts")
@@ -102,7 +107,7 @@ def reproduce(
     if not ctx.main:
         ctx.barrier()  # rank 0 measures and writes the report
         return {}
-    evaluation = _timed(ctx, "metrics", evaluate_models, ctx, windows, plans["loso"][1][0], first)
+    evaluation = ctx.timed("metrics", evaluate_models, ctx, windows, plans["loso"][1][0], first)
     ctx.say("[5/5] report")
     from motionsynth.workflows.report import write_report
 
@@ -126,13 +131,6 @@ def reproduce(
     ctx.say(f"report: {out / 'report.md'}, {out / 'report.html'}, {out / 'results.json'}")
     ctx.barrier()
     return results
-
-
-def _timed(ctx: Context, stage: str, fn, *args):
-    t = time.time()
-    value = fn(*args)
-    ctx.timings[stage] = ctx.timings.get(stage, 0.0) + time.time() - t
-    return value
 
 
 def _check_settings(ctx: Context) -> None:

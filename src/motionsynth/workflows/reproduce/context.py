@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -47,11 +48,15 @@ class Context:
         return items[self.rank :: self.world]
 
     def relative(self, path: Path) -> str:
-        """``path`` as stored in the output folder's files: relative to it, so the folder can move."""
+        """``path`` relative to the output folder (for messages)."""
         return str(Path(path).resolve().relative_to(self.out.resolve()))
 
-    def absolute(self, stored: str) -> Path:
-        return self.out / stored
+    def timed(self, stage: str, fn, *args):
+        """``fn(*args)``, its wall time added to ``timings[stage]``."""
+        started = time.time()
+        value = fn(*args)
+        self.timings[stage] = self.timings.get(stage, 0.0) + time.time() - started
+        return value
 
 
 def file_stamp(*paths: Path) -> str:

@@ -22,21 +22,30 @@ from motionsynth.data.prepare import (
 from motionsynth.workflows.reproduce.context import Context
 
 
-def prepared_windows(ctx: Context, data: str | Path | None) -> PreparedData:
-    path = ctx.out / "data" / "prepared"
-    if (path / "manifest.json").is_file():
-        return load_prepared(path)
-    skipped: list = []
+def is_prepared(ctx: Context) -> bool:
+    return (ctx.out / "data" / "prepared" / "manifest.json").is_file()
+
+
+def read_motions(ctx: Context, data: str | Path | None) -> tuple[list, list]:
+    """(motions, skipped (file, reason)): the built-in library, or ``--data`` read as
+    ``scan_motions`` reads it; data with no readable motion is a DataError."""
     if data is None:
         from motionsynth.data.synthetic import SyntheticSpec, load_synthetic
 
-        motions = load_synthetic(SyntheticSpec(subjects=ctx.preset.subjects), progress=ctx.progress)
-    else:
-        motions, skipped, _ = scan_motions(
-            data, pattern=ctx.pattern, read_options=ctx.read_options, progress=ctx.progress
-        )
-        if not motions:
-            raise DataError(f"--data {data}: no motions could be read from it")
+        return load_synthetic(SyntheticSpec(subjects=ctx.preset.subjects), progress=ctx.progress), []
+    motions, skipped, _ = scan_motions(data, pattern=ctx.pattern, read_options=ctx.read_options, progress=ctx.progress)
+    if not motions:
+        raise DataError(f"--data {data}: no motions could be read from it")
+    return motions, skipped
+
+
+def prepared_windows(ctx: Context, data: str | Path | None, scanned: tuple[list, list] | None = None) -> PreparedData:
+    """The prepared windows in ``out/data/prepared``: read back, or made from ``scanned``
+    (what :func:`read_motions` returned) or from the data read now."""
+    path = ctx.out / "data" / "prepared"
+    if is_prepared(ctx):
+        return load_prepared(path)
+    motions, skipped = scanned if scanned is not None else read_motions(ctx, data)
     options = PrepareOptions(**parse_window_modes(ctx.window_modes))
     full = prepare(motions, options, source=ctx.source, progress=ctx.progress)
     full.manifest["skipped"] = [{"source": f, "reason": r} for f, r in skipped] + full.manifest["skipped"]

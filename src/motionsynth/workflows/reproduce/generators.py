@@ -92,21 +92,12 @@ def run_jobs(ctx: Context, data: PreparedData, all_jobs: list[Job]) -> dict:
     reads the others'."""
     generated = {}
     for job in ctx.mine(all_jobs):
-        generated[job.name] = _timed(ctx, job, data)
+        generated[job.name] = ctx.timed("generators", _generated, ctx, job, data)
     ctx.barrier()
     for job in all_jobs:  # the other ranks' jobs are finished now: read them
         if job.name not in generated:
             generated[job.name] = _generated(ctx, job, data)
     return generated
-
-
-def _timed(ctx: Context, job: Job, data: PreparedData) -> Generated:
-    import time
-
-    t = time.time()
-    result = _generated(ctx, job, data)
-    ctx.timings["generators"] = ctx.timings.get("generators", 0.0) + time.time() - t
-    return result
 
 
 def _generated(ctx: Context, job: Job, data: PreparedData) -> Generated:
