@@ -114,16 +114,13 @@ def run_generate(args: argparse.Namespace) -> int:
     if not (args.run / "config.json").is_file():
         raise MotionsynthError(f"{args.run} is not a run folder (no config.json)")
     synthesizer = Synthesizer.from_run(args.run, device=args.device, weights=args.weights)
-    timeline = None
-    if args.timeline is not None:
-        from motionsynth.generation.timeline import parse_timeline
-
-        if args.action or args.affect:
-            raise MotionsynthError("--timeline gives the actions and affects; leave out --action and --affect")
-        timeline = parse_timeline(args.timeline)
-        labels = synthesizer.labels_for(timeline[0].action, timeline[0].affect)
-    else:
-        labels = synthesizer.labels_for(args.action, args.affect)
+    timeline = _timeline(args)
+    first = timeline[0] if timeline else None
+    labels = (
+        synthesizer.labels_for(first.action, first.affect)
+        if first
+        else synthesizer.labels_for(args.action, args.affect)
+    )
     seeds, fps = _seeds(args, synthesizer, labels)
     motions = synthesizer.sample(
         action=args.action,
@@ -217,16 +214,20 @@ def _generate_shards(args: argparse.Namespace) -> int:
     return 0
 
 
+def _timeline(args) -> list | None:
+    """--timeline's segments (None without one); --action / --affect beside it are refused."""
+    if args.timeline is None:
+        return None
+    from motionsynth.generation.timeline import parse_timeline
+
+    if args.action or args.affect:
+        raise MotionsynthError("--timeline gives the actions and affects; leave out --action and --affect")
+    return parse_timeline(args.timeline)
+
+
 def _shard(args, synthesizer, number: int, size: int) -> list:
     """Shard ``number``'s motions: its own seed (``--seed`` + shard number), so a continued run
     makes the same shards as an uninterrupted one."""
-    timeline = None
-    if args.timeline is not None:
-        from motionsynth.generation.timeline import parse_timeline
-
-        if args.action or args.affect:
-            raise MotionsynthError("--timeline gives the actions and affects; leave out --action and --affect")
-        timeline = parse_timeline(args.timeline)
     return synthesizer.sample(action=args.action, affect=args.affect, seconds=args.seconds, count=size,
-                              seed=args.seed + number, keep_bones=args.keep_bones, timeline=timeline,
+                              seed=args.seed + number, keep_bones=args.keep_bones, timeline=_timeline(args),
                               blend_chunks=args.blend_chunks, temperature=args.temperature)  # fmt: skip

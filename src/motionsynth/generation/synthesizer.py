@@ -194,6 +194,8 @@ class Synthesizer:
         """
         if not (np.isfinite(temperature) and temperature >= 0):
             raise LabelError(f"temperature must be 0 or more, got {temperature}")
+        if count < 1 or count > 100000:
+            raise LabelError(f"count must be between 1 and 100000, got {count}")
         if seeds is not None and hasattr(seeds, "positions"):  # a Motion
             first = as_first_labels(timeline, action, affect, self)
             seeds, fps = self.seeds_from(seeds, first, count)
@@ -201,8 +203,6 @@ class Synthesizer:
             return self._sample_timeline(timeline, count, seed, seeds, fps, keep_bones, blend_chunks, temperature)
         labels = self.labels_for(action, affect)
         one_hot = self.control(labels)  # refuses missing fields, listing their valid values
-        if count < 1 or count > 100000:
-            raise LabelError(f"count must be between 1 and 100000, got {count}")
         rng = np.random.default_rng(seed)
         if seeds is None:
             seeds, fps = self.default_seeds(labels, count, rng)
@@ -228,8 +228,6 @@ class Synthesizer:
         segments = as_segments(timeline)
         labels = [self.labels_for(s.action, s.affect) for s in segments]
         controls = np.stack([self.control(x) for x in labels])  # refuses unknown or missing labels
-        if count < 1 or count > 100000:
-            raise LabelError(f"count must be between 1 and 100000, got {count}")
         rng = np.random.default_rng(seed)
         rates = [self.default_seeds(x, 1, rng)[1] for x in labels]  # each action's training frame rate
         if seeds is None:
