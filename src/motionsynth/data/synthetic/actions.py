@@ -151,6 +151,16 @@ def _scaled(rest: dict, targets: dict, amplitude: float) -> dict:
     return {n: rest[n] + amplitude * (v - rest[n]) for n, v in targets.items()}
 
 
+def jittered(keys: list, rest: dict, rng, tempo: float, amplitude: float, move_sd: float, hold_sd: float) -> list:
+    """Keys with each move and hold time drawn around its own over ``tempo`` (relative spreads
+    ``move_sd``, ``hold_sd``) and targets scaled by ``amplitude`` about the rest pose."""
+    return [
+        Key(k.move * rng.normal(1.0, move_sd) / tempo, k.hold * rng.normal(1.0, hold_sd) / tempo,
+            _scaled(rest, k.targets, amplitude))
+        for k in keys
+    ]  # fmt: skip
+
+
 def arm_action(
     action: str, subject: Subject, affect: Affect, rng: np.random.Generator, fps: float
 ) -> tuple[dict, np.ndarray]:
@@ -167,14 +177,7 @@ def arm_action(
     except KeyError:
         raise ValueError(f"unknown synthetic action {action!r}") from None
     keys = build(rest, d, o, sign, affect, rng)
-    jitter = [
-        Key(
-            k.move * rng.normal(1.0, 0.08) / tempo,
-            k.hold * rng.normal(1.0, 0.1) / tempo,
-            _scaled(rest, k.targets, amplitude),
-        )
-        for k in keys
-    ]
+    jitter = jittered(keys, rest, rng, tempo, amplitude, 0.08, 0.1)
     head_rest = [Key(0.0, rng.uniform(1.2, 1.6), {})]
     tail_rest = [Key(0.9 / tempo, rng.uniform(1.2, 1.6), dict(rest))]
     frames_rest = {n: np.array([v]) for n, v in rest.items()}

@@ -33,9 +33,9 @@ from motionsynth.data.synthetic.actions import (
     Key,
     _name,
     _rest_values,
-    _scaled,
     _smooth_noise,
     animate,
+    jittered,
     key_frames,
     warp_with_times,
 )
@@ -76,14 +76,7 @@ def arm_action(
     hand = dominant if rng.random() < (0.9 if action == "throw" else 0.65) else _other(dominant)
     variant: dict = {"hand": hand, "affect_intensity": round(k, 3)}
     moves = builders[action](rest, hand, name, k, rng, subject.habits, variant)
-    timed = [
-        Key(
-            k.move * rng.normal(1.0, 0.1) / tempo,
-            k.hold * rng.normal(1.0, 0.15) / tempo,
-            _scaled(rest, k.targets, amplitude),
-        )
-        for k in moves
-    ]
+    timed = jittered(moves, rest, rng, tempo, amplitude, 0.1, 0.15)
     timed = _via_points(timed, rest, rng)
     keys = [Key(0.0, rng.uniform(0.3, 0.6), {})]
     still = _frames(keys, fps)  # the recording starts (and ends) with this long a still rest
