@@ -155,3 +155,39 @@ def check_only_format_errors(data: bytes) -> None:
         except MotionFormatError:
             return
     assert motion.positions.shape[1:] == (15, 3) and np.isfinite(motion.positions).all()
+
+
+def _one_second_ptd(path, frames=60):
+    rng = np.random.default_rng(0)
+    path.write_bytes(ptd_bytes(1.0 + rng.normal(0, 1, (frames, 45))))
+
+
+def test_a_rate_in_the_name_that_contradicts_60_hz_is_a_warning(tmp_path):
+    path = tmp_path / "s01_wave_30fps.ptd"
+    _one_second_ptd(path)
+    with pytest.warns(MotionFormatWarning, match=r"read at 60 Hz .* its name says 30 Hz; give --source-fps 30"):
+        assert read_ptd(path).fps == 60
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        motion = motionsynth.load(path, fps=30)  # declared: agrees with the name, no warning
+    assert motion.fps == 30 and motion.metadata["fps_source"] == "given"
+    plain = tmp_path / "ale_walk_nu_10_fin.ptd"  # the library's names state no rate
+    _one_second_ptd(plain)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert read_ptd(plain).fps == 60
+
+
+def test_a_sidecar_states_the_rate_and_a_contradicting_one_is_a_warning(tmp_path):
+    path = tmp_path / "clip.ptd"
+    _one_second_ptd(path)
+    (tmp_path / "clip.json").write_text('{"fps": 120}')
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        motion = read_ptd(path)
+    assert motion.fps == 120 and motion.metadata["fps_source"] == "sidecar"
+    with pytest.warns(MotionFormatWarning, match=r"read at 60 Hz \(given\) but its sidecar clip.json says 120 Hz"):
+        assert read_ptd(path, fps=60).fps == 60
+    (tmp_path / "clip.json").write_text('{"rate": 120}')
+    with pytest.raises(MotionFormatError, match='clip.json.*JSON with a positive "fps"'):
+        read_ptd(path)

@@ -64,6 +64,7 @@ def read_library(
     affects: Iterable[str] | None = None,
     min_seconds: float = 1.0,
     progress: bool = True,
+    fps: float | None = None,
 ) -> LibraryScan:
     """Read every library recording under ``root`` that passes the filters.
 
@@ -71,6 +72,7 @@ def read_library(
         subjects, actions, affects: keep only these values (None keeps all); an unknown
             action or affect, or a subject with no file, is a :class:`LabelError`.
         min_seconds: recordings shorter than this are skipped as too short.
+        fps: the files' frame rate when not the library's 60 Hz (:func:`read_ptd`).
     """
     root = Path(root)
     if not root.exists():
@@ -102,15 +104,15 @@ def read_library(
             or (affects and info["affect"] not in affects)
         ):
             continue
-        _read_one(path, min_seconds, scan, synthetic)
+        _read_one(path, min_seconds, scan, synthetic, fps)
     return scan
 
 
-def _read_one(path: Path, min_seconds: float, scan: LibraryScan, synthetic: bool) -> None:
+def _read_one(path: Path, min_seconds: float, scan: LibraryScan, synthetic: bool, fps: float | None) -> None:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", MotionFormatWarning)
         try:
-            motion = read_ptd(path)
+            motion = read_ptd(path, fps)
         except MotionsynthError as error:
             scan.skipped.append((str(path), f"unreadable: {error}"))
             return
@@ -146,7 +148,9 @@ def scan_motions(
     file-name labels and checks), an NPZ or other motion file, a folder of motion files (BVH,
     AMC, CSV, NPZ), or the built-in synthetic library (``"synthetic:subjects=30,seed=0"``).
 
-    In a folder of motion files, labels and subjects come from the files themselves, then from
+    A folder of PTD files is read as the Body Movement Library (its file names give the labels)
+    unless a ``pattern`` or a ``labels.csv`` is given. In a folder of motion files, labels and
+    subjects come from the files themselves, then from
     a file-name ``pattern`` such as ``"{subject}_{action}_{rep}"``, then from a ``labels.csv``
     beside them (columns ``file``, ``subject``, ``action`` and optionally ``affect``; ``file``
     relative to the folder or a bare name), each overriding the one before.
@@ -161,10 +165,10 @@ def scan_motions(
         path = Path(path)
         if not path.exists():
             raise MotionsynthError(f"{path} does not exist")
-        if path.is_dir() and any(path.rglob("*.ptd")):
-            scan = read_library(path, progress=progress, **filters)
-            return scan.motions, scan.skipped, scan.notes
         options = read_options or {}
+        if path.is_dir() and not pattern and not (path / "labels.csv").is_file() and any(path.rglob("*.ptd")):
+            scan = read_library(path, progress=progress, fps=options.get("fps"), **filters)
+            return scan.motions, scan.skipped, scan.notes
         if path.is_file():
             motions = read_file(path, skeleton, **options)
         else:

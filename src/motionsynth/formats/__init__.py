@@ -7,7 +7,7 @@ metres, Z up (docs/conventions.md).
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 from motionsynth.core.errors import MotionFormatError, MotionsynthError
@@ -29,14 +29,6 @@ class Format:
     options: tuple[str, ...] = ()  # the reading options (READ_OPTIONS) this format uses
 
 
-def _read_ptd(path: Path, fps: float | None = None) -> list[Motion]:
-    """PTD carries no frame rate: 60 Hz (the library's), or ``fps`` when given."""
-    motion = read_ptd(path)
-    if fps is None:
-        return [motion]
-    return [replace(motion, fps=float(fps), metadata={**motion.metadata, "fps_source": "given"})]
-
-
 def _one(write, kind: str):
     """A writer of one motion per file."""
 
@@ -51,7 +43,7 @@ def _one(write, kind: str):
 
 
 FORMATS: dict[str, Format] = {
-    ".ptd": Format("PTD (Body Movement Library)", _read_ptd, _one(write_ptd, "PTD"), ("fps",)),
+    ".ptd": Format("PTD (Body Movement Library)", lambda p, **o: [read_ptd(p, **o)], _one(write_ptd, "PTD"), ("fps",)),
     ".bvh": Format("BVH (Biovision hierarchy)", lambda p, **o: [read_bvh(p, **o)], None, ("unit_scale",)),
     ".amc": Format("AMC (Acclaim motion, skeleton from the ASF beside it)", lambda p, **o: [read_amc(p, **o)], None,
                    ("asf", "fps", "unit_scale")),

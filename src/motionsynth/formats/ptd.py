@@ -11,8 +11,10 @@ and names the offending line. docs/formats.md records what we measured against a
 from __future__ import annotations
 
 import io
+import json
 import re
 import warnings
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -134,14 +136,50 @@ def parse_ptd(data: bytes, path: object = "<bytes>") -> np.ndarray:
     return frames
 
 
-def read_ptd(path: str | Path) -> Motion:
-    """Read a PTD file: metres, Z up, 60 Hz, gaps filled and counted, labels from the name."""
+_RATE_IN_NAME = re.compile(r"(?<![\d.])(\d+(?:\.\d+)?)[ _-]?(?:fps|hz)(?![a-z])", re.IGNORECASE)
+
+
+def stated_rate(path: str | Path) -> tuple[float, str] | None:
+    """The frame rate a PTD's surroundings state, as (Hz, where): a sidecar ``<stem>.json``
+    with ``"fps"`` beside it, else a rate in its name (``walk_30fps.ptd``, ``x-120Hz.ptd``);
+    None when neither says. A sidecar that is not JSON with a positive ``fps`` is an error."""
+    path = Path(path)
+    sidecar = path.with_suffix(".json")
+    if sidecar.is_file():
+        try:
+            fps = float(json.loads(sidecar.read_text())["fps"])
+        except (ValueError, KeyError, TypeError) as error:
+            raise MotionFormatError(sidecar, f'a PTD sidecar must be JSON with a positive "fps" ({error})') from None
+        if not fps > 0:
+            raise MotionFormatError(sidecar, f'a PTD sidecar must be JSON with a positive "fps", got {fps:g}')
+        return fps, f"sidecar {sidecar.name}"
+    match = _RATE_IN_NAME.search(path.stem)
+    return (float(match[1]), "name") if match and float(match[1]) > 0 else None
+
+
+def read_ptd(path: str | Path, fps: float | None = None) -> Motion:
+    """Read a PTD file: metres, Z up, gaps filled and counted, labels from the name.
+
+    PTD carries no frame rate. It is ``fps`` when given, else a sidecar ``<stem>.json``'s
+    ``"fps"``, else the library's 60 Hz; a rate stated by the name or sidecar that differs from
+    the one used is a :class:`MotionFormatWarning` (the clip would play at the wrong speed)."""
     path = Path(path)
     try:
-        data = path.read_bytes()
+        motion = ptd_motion(path.read_bytes(), path)
     except OSError as error:
         raise MotionFormatError(path, f"cannot read file ({error.strerror or error})") from None
-    return ptd_motion(data, path)
+    stated = stated_rate(path)
+    source = "given" if fps is not None else "library"
+    if fps is None and stated and stated[1] != "name":
+        fps, source = stated[0], "sidecar"
+    used = PTD_FPS if fps is None else float(fps)
+    if stated and abs(stated[0] - used) > 1e-6 * used:
+        why = "given" if source == "given" else "the library's rate, as PTD carries none"
+        warnings.warn(f"{path}: read at {used:g} Hz ({why}) but its {stated[1]} says {stated[0]:g} Hz; "
+                      f"give --source-fps {stated[0]:g} if that is its rate", MotionFormatWarning, stacklevel=2)  # fmt: skip
+    if source == "library":
+        return motion
+    return replace(motion, fps=used, metadata={**motion.metadata, "fps_source": source})
 
 
 def ptd_motion(data: bytes, path: str | Path) -> Motion:
