@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from functools import cache
 
+import numpy as np
+
 from motionsynth import Motion
 from motionsynth.data.synthetic.library import SyntheticSpec, make_recording, recordings
 
@@ -27,3 +29,25 @@ def free_port() -> int:
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         return probe.getsockname()[1]
+
+
+def short_clips(actions, subjects: int, repetitions: int, seconds=(1, 3), seed: int = 0) -> list:
+    """Clips as a user's data set has them: ``subjects`` with ids of their own (p01, ...),
+    ``actions`` of their own names and no affect, ``repetitions`` clips of each lasting
+    ``seconds`` (uniform) at 30 fps, each with three dropped frames filled as gaps."""
+    from motionsynth.data.preprocess import resample
+
+    rng = np.random.default_rng(seed)
+    clips = []
+    for s in range(subjects):
+        for i, action in enumerate(actions):
+            source = resample(recording(("knock", "lift", "throw", "walk")[i % 4], "neutral", s % 4), 30.0)
+            for rep in range(repetitions):
+                frames = int(rng.integers(round(seconds[0] * 30), round(seconds[1] * 30) + 1))
+                start = (i // 4) * 40 + rep * 10
+                positions = source.positions[start : start + frames].copy()
+                gaps = np.zeros(positions.shape[:2], bool)
+                gaps[frames // 2 : frames // 2 + 3, :] = True  # three dropped frames, filled
+                clips.append(source.with_positions(positions, gaps=gaps, labels={"action": action},
+                                                   subject=f"p{s + 1:02d}", metadata={"rep": rep}))  # fmt: skip
+    return clips

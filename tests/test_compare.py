@@ -104,3 +104,32 @@ def test_data_may_be_a_prepared_folder(board, tmp_path):
     assert list(again["models"]) == ["improved"] and not again["data"]["synthetic"]
     assert again["data"]["test_windows"] == data["data"]["test_windows"]
     assert not (tmp_path / "other" / "prepared").exists()  # trained on the given folder itself
+
+
+def test_short_clips_with_a_window_and_seed_of_their_own(tmp_path):
+    """1-2 s clips at 30 fps, 5 made-up actions; `--window 40 --seed-frames 10 --pad hold`: each
+    clip shorter than the window is held still to fill one, and every model is fitted to a
+    10-frame seed with three 10-frame chunks."""
+    import motionsynth
+    from tests.helpers import short_clips
+
+    clips = short_clips(["a", "b", "c", "d", "e"], subjects=5, repetitions=2, seconds=(1, 2))
+    motionsynth.save(clips, tmp_path / "mine.npz")
+    out = tmp_path / "c"
+    result = cli("compare", "--preset", "smoke", "--data", str(tmp_path / "mine.npz"), "--window", "40",
+                 "--seed-frames", "10", "--pad", "hold", "--window-mode", "slide", "--out", str(out))  # fmt: skip
+    assert result.returncode == 0, result.stderr[-2000:]
+    from motionsynth.data.prepare import load_prepared
+
+    prepared = load_prepared(out / "prepared")
+    assert prepared.windows.shape[1] == 40 and not prepared.manifest["skipped"]
+    assert len(set(prepared.recordings.tolist())) == len(clips)  # the clips under 40 frames too
+    for name in ("paper", "improved", "lstm"):
+        config = json.loads(
+            (out / json.loads((out / "models" / name / "done.json").read_text())["run"] / "config.json").read_text()
+        )
+        assert (config["model"]["prior"], config["model"]["future"], config["train"]["rollout_chunks"]) == (10, 10, 3)
+    assert set(json.loads((out / "scoreboard.json").read_text())["models"]["improved"]["rollouts"]) == set("abcde")
+    result = cli("compare", "--preset", "smoke", "--data", str(tmp_path / "mine.npz"), "--window", "30",
+                 "--seed-frames", "20", "--out", str(tmp_path / "d"))  # fmt: skip
+    assert result.returncode == 2 and "at least twice the seed" in result.stderr and not (tmp_path / "d").exists()

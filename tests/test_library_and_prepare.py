@@ -158,3 +158,33 @@ def test_progress_shows_in_a_log_as_plain_lines():
     for _ in range(40):
         bar.update()
     assert quiet.getvalue() == ""
+
+
+def test_a_ptd_folder_takes_a_declared_rate_and_other_names_through_a_pattern(tmp_path):
+    from motionsynth.data.library import scan_motions
+
+    write_tree(tmp_path / "bml")
+    motions, skipped, _ = scan_motions(tmp_path / "bml", read_options={"fps": 30}, progress=False)
+    assert len(motions) == 5 and not skipped and {m.fps for m in motions} == {30.0}
+    other = tmp_path / "other"  # PTD files of a data set with its own subject ids and actions
+    other.mkdir()
+    for subject, action in (("s01", "wave"), ("s02", "bow")):
+        (other / f"{subject}_{action}_1.ptd").write_bytes(format_ptd(recording("walk", "neutral", 0)))
+    motions, skipped, _ = scan_motions(other, pattern="{subject}_{action}_{rep}", progress=False)
+    assert sorted((m.subject, m.labels["action"]) for m in motions) == [("s01", "wave"), ("s02", "bow")]
+    assert motions[0].metadata["rep"] == "1"
+
+
+def test_a_clip_shorter_than_a_window_is_left_out_or_held_to_fill_one():
+    from motionsynth.data.segment import windows
+
+    clip = recording("knock", "neutral", 0).with_positions(recording("knock", "neutral", 0).positions[100:130])
+    with pytest.raises(DataError, match="30 frames is too short for a 50-frame window"):
+        windows(clip, length=50)
+    (held,) = windows(clip, length=50, pad="hold")
+    assert held.num_frames == 50 and (held.metadata["padded_before"], held.metadata["padded_after"]) == (10, 10)
+    np.testing.assert_array_equal(held.positions[10:40], clip.positions)
+    np.testing.assert_array_equal(held.positions[:10], np.repeat(clip.positions[:1], 10, axis=0))
+    np.testing.assert_array_equal(held.positions[40:], np.repeat(clip.positions[-1:], 10, axis=0))
+    with pytest.raises(DataError, match="4 needed to pad"):
+        windows(clip.with_positions(clip.positions[:3]), length=50, pad="hold")

@@ -17,7 +17,7 @@ from motionsynth.data.prepare import load_prepared
 from motionsynth.data.synthetic.library import cache_dir
 from motionsynth.training.checkpoint import checkpoints
 from motionsynth.workflows.reproduce import PRESETS, evaluate_run, reproduce, with_preset
-from tests.helpers import free_port, recording
+from tests.helpers import free_port, short_clips
 
 PAPER_ROWS = ("real", "real + Attention WGAN-GP", "real + LSTM", "Attention WGAN-GP only", "LSTM only")
 
@@ -220,9 +220,21 @@ def test_bad_input_is_one_line(tmp_path, capsys):
     assert "joint coordinates must be finite numbers" in capsys.readouterr().err  # and no folder (below)
     assert main(["reproduce", "--window-mode", "stretch", "--out", str(tmp_path / "r")]) == 2
     assert "the mode must be one of slide, cycle, normalise" in capsys.readouterr().err
+    assert main(["reproduce", "--window", "30", "--seed-frames", "20", "--out", str(tmp_path / "r")]) == 2
+    assert "--window 30 with --seed-frames 20" in capsys.readouterr().err
     assert main(["evaluate", "--run", str(tmp_path), "--out", str(tmp_path / "m.json")]) == 2
     assert "not a run folder" in capsys.readouterr().err
     assert not (tmp_path / "m.json").exists() and not (tmp_path / "r").exists()
+
+
+def test_every_model_takes_the_seed_and_chunk_length_asked_for():
+    from motionsynth.training.config import framing
+    from motionsynth.workflows.reproduce.presets import models
+
+    for key, (_, config) in models(PRESETS["fast"], "action", framing(60, 15)).items():
+        assert (config.model.prior, config.model.future, config.train.rollout_chunks) == (15, 15, 3), key
+    default = models(PRESETS["fast"], "action", framing(125, 25))["attention"][1]
+    assert default == models(PRESETS["fast"], "action")["attention"][1]  # the paper's 25 + 4 x 25 as before
 
 
 def test_torchrun_spreads_generators_and_classifiers_over_ranks(smoke, tmp_path):
@@ -254,22 +266,9 @@ def test_reproduce_on_short_clips_with_ten_made_up_actions(tmp_path):
     their own, no affect labels, clips of 1-3 s at 30 fps with dropped frames filled as gaps,
     and a few unusable clips; `reproduce --preset smoke --window-mode normalise` on it."""
     import motionsynth
-    from motionsynth.data.preprocess import resample
 
-    rng = np.random.default_rng(0)
     actions = [f"gesture-{chr(ord('a') + i)}" for i in range(10)]
-    clips = []
-    for s in range(6):
-        for i, action in enumerate(actions):
-            source = resample(recording(("knock", "lift", "throw", "walk")[i % 4], "neutral", s % 4), 30.0)
-            for rep in range(3):
-                frames = int(rng.integers(30, 91))  # 1-3 s
-                start = (i // 4) * 40 + rep * 10
-                positions = source.positions[start : start + frames].copy()
-                gaps = np.zeros(positions.shape[:2], bool)
-                gaps[frames // 2 : frames // 2 + 3, :] = True  # three dropped frames, filled
-                clips.append(source.with_positions(positions, gaps=gaps, labels={"action": action},
-                                                   subject=f"p{s + 1:02d}", metadata={"rep": rep}))  # fmt: skip
+    clips = short_clips(actions, subjects=6, repetitions=3, seconds=(1, 3))
     unusable = [clips[0].with_positions(clips[0].positions[:3]), clips[1].with_positions(clips[1].positions, labels={})]
     motionsynth.save(clips + unusable, tmp_path / "mine.npz")
     out = tmp_path / "r"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from motionsynth.cli.reading import add_reading_options, reading_options
+from motionsynth.cli.reading import add_reading_options, add_window_options, reading_options, window_options
 from motionsynth.core.atomic import check_parent
 
 
@@ -31,6 +31,7 @@ def register(commands: argparse._SubParsersAction) -> None:
         "files (default: the built-in synthetic library)",
     )
     add_reading_options(parser)
+    add_window_options(parser)
     parser.add_argument("--models", help="comma-separated subset of the preset's models (default: all of them)")
     parser.add_argument(
         "--set", action="append", default=[], metavar="MODEL:KEY=VALUE",
@@ -45,5 +46,5 @@ def run_compare(args: argparse.Namespace) -> int:
     check_parent(args.out)
     models = [m.strip() for m in args.models.split(",") if m.strip()] if args.models else None
     compare(args.out, preset=args.preset, data=args.data, models=models, overrides=args.set, pattern=args.pattern,
-            read_options=reading_options(args))  # fmt: skip
+            read_options=reading_options(args), **window_options(args))  # fmt: skip
     return 0

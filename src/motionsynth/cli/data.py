@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 from motionsynth.api import load
-from motionsynth.cli.reading import add_reading_options, reading_options
+from motionsynth.cli.reading import add_reading_options, add_window_options, reading_options
 from motionsynth.core.errors import MotionsynthError
 from motionsynth.data.library import SYNTHETIC_PREFIX
 
@@ -53,14 +53,8 @@ def register(commands: argparse._SubParsersAction) -> None:
     prep.add_argument(
         "--fps", type=float, default=30.0, help="frame rate for windowed actions (default 30, as the paper)"
     )
-    prep.add_argument("--window", type=int, default=125, help="frames per window and per gait cycle (default 125)")
     prep.add_argument("--stride", type=int, default=25, help="frames between window starts (default 25)")
-    prep.add_argument(
-        "--window-mode", action="append", default=[], metavar="MODE[:ACTION,...]",
-        help="how motions become windows, per action: slide (windows every --stride frames), cycle (gait cycles), "
-        "normalise (each motion, e.g. a 1-3 s clip of one repetition, time-normalised to one window); a mode "
-        "without actions applies to every action not named (repeatable; default: cycle:walk, slide for the rest)",
-    )  # fmt: skip
+    add_window_options(prep, seed=False)
     prep.add_argument("--test-subjects", type=names, default=(), help="comma-separated subjects to hold out")
     prep.add_argument(
         "--test-fraction", type=float, default=0.0, help="hold out this fraction of subjects at random instead"
@@ -153,8 +147,9 @@ def run_prepare(args: argparse.Namespace) -> int:
 
     options = PrepareOptions(
         fps=args.fps,
-        window=args.window,
+        window=args.window or PrepareOptions.window,
         stride=args.stride,
+        pad=args.pad,
         **parse_window_modes(args.window_mode),
         test_subjects=args.test_subjects,
         test_fraction=args.test_fraction,

@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from motionsynth.cli.reading import add_reading_options, reading_options
+from motionsynth.cli.reading import add_reading_options, add_window_options, reading_options, window_options
 from motionsynth.core.atomic import check_parent, write_bytes_atomic
 
 
@@ -30,13 +30,7 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="a Body Movement Library folder, an NPZ or other motion file, or a folder of motion files, with action "
         "(and optionally affect) labels and subjects (default: the built-in synthetic library)",
     )
-    parser.add_argument(
-        "--window-mode",
-        action="append",
-        default=[],
-        metavar="MODE[:ACTION,...]",
-        help="as in 'data prepare': slide, cycle or normalise (short clips of one repetition), per action",
-    )
+    add_window_options(parser)
     add_reading_options(parser)
     parser.add_argument(
         "--label",
@@ -75,8 +69,8 @@ def run_reproduce(args: argparse.Namespace) -> int:
 
     check_parent(args.out)
     reproduce(args.out, preset=args.preset, data=args.data, label=args.label, strict=args.strict,
-              scarcity_generators=args.scarcity_generators, window_modes=tuple(args.window_mode), pattern=args.pattern,
-              read_options=reading_options(args))  # fmt: skip
+              scarcity_generators=args.scarcity_generators, pattern=args.pattern, read_options=reading_options(args),
+              **window_options(args))  # fmt: skip
     return 0
 
 

@@ -43,6 +43,7 @@ class PrepareOptions:
     fps: float = 30.0
     window: int = 125
     stride: int = 25
+    pad: str = "none"  # sliding windows: "hold" pads a motion shorter than a window (data/segment.py::windows)
     cycle_actions: tuple[str, ...] = ("walk",)
     normalise_actions: tuple[str, ...] = ()  # each motion time-normalised to one window; "*": every action
     slide_actions: tuple[str, ...] = ()  # sliding windows even where cycle_actions says otherwise
@@ -129,7 +130,7 @@ def _segment(motion: Motion, options: PrepareOptions) -> list[Motion]:
         return gait_cycles(canonical, foot=options.foot, frames=options.window)
     if mode == "normalise":
         return time_normalised(canonical, frames=options.window)
-    return windows(resample(canonical, options.fps), length=options.window, stride=options.stride)
+    return windows(resample(canonical, options.fps), length=options.window, stride=options.stride, pad=options.pad)
 
 
 def _test_subjects(motions: list[Motion], options: PrepareOptions) -> set[str]:

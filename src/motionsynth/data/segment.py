@@ -83,14 +83,32 @@ def gait_cycles(
     return cycles
 
 
-def windows(motion: Motion, length: int = CYCLE_FRAMES, stride: int = 25) -> list[Motion]:
-    """Fixed windows of ``length`` frames every ``stride`` frames (the last partial one dropped)."""
+PADDING = ("none", "hold")
+
+
+def windows(motion: Motion, length: int = CYCLE_FRAMES, stride: int = 25, pad: str = "none") -> list[Motion]:
+    """Fixed windows of ``length`` frames every ``stride`` frames (the last partial one dropped).
+
+    A motion shorter than one window is refused, or with ``pad="hold"`` becomes one window:
+    its first pose held before it and its last pose after it, the motion in the middle (a
+    person standing still before and after the movement; ``padded_before`` / ``padded_after``
+    in its metadata). Motions of fewer than 4 frames are refused either way."""
     if length < 1 or stride < 1:
         raise DataError(f"window length and stride must be positive, got {length} and {stride}")
-    if motion.num_frames < length:
+    if pad not in PADDING:
+        raise DataError(f"padding must be one of {', '.join(PADDING)}, got {pad!r}")
+    if motion.num_frames < length and (pad == "none" or motion.num_frames < 4):
         raise DataError(
             f"{motion.source or 'motion'}: {motion.num_frames} frames is too short for a {length}-frame window"
+            + ("" if pad == "none" else " (4 needed to pad)")
         )
+    if motion.num_frames < length:
+        before = (length - motion.num_frames) // 2
+        after = length - motion.num_frames - before
+        held = np.concatenate([motion.positions[:1].repeat(before, 0), motion.positions,
+                               motion.positions[-1:].repeat(after, 0)])  # fmt: skip
+        metadata = dict(motion.metadata, window_start=0, padded_before=before, padded_after=after)
+        return [motion.with_positions(held, metadata=metadata, gaps=None)]
     return [
         motion.with_positions(motion.positions[i : i + length], metadata=dict(motion.metadata, window_start=i))
         for i in range(0, motion.num_frames - length + 1, stride)

@@ -164,6 +164,20 @@ class Config:
 PRESETS = ("paper", "improved", "quickstart", "lstm", "smoke")
 
 
+def framing(window: int, seed_frames: int) -> list[str]:
+    """The overrides that fit a model to windows of ``window`` frames continued from their
+    first ``seed_frames``: the paper's T (model.prior = model.future = seed frames) and as many
+    rollout chunks as fit after the seed (the paper's 125 = 25 + 4 x 25). A framing that leaves
+    no room for one chunk is a ConfigError."""
+    if seed_frames < 4 or window < 2 * seed_frames:
+        raise ConfigError(
+            f"--window {window} with --seed-frames {seed_frames}: the seed needs at least 4 frames and the window "
+            "at least twice the seed (a seed and one generated chunk as long)"
+        )
+    chunks = (window - seed_frames) // seed_frames
+    return [f"model.prior={seed_frames}", f"model.future={seed_frames}", f"train.rollout_chunks={chunks}"]
+
+
 def _read_toml(path: str | Path) -> dict:
     """A TOML file, or a preset shipped with the package (paper, improved, quickstart, lstm, smoke)."""
     path = Path(path)

@@ -31,6 +31,7 @@ from motionsynth.data.prepare import (
     PrepareOptions,
     cap_per_group,
     load_prepared,
+    parse_window_modes,
     prepare,
     save_prepared,
     subset,
@@ -41,7 +42,7 @@ from motionsynth.evaluation.metrics import frame_steps
 from motionsynth.evaluation.recogniser import Evaluator, evaluator_for, flat, recall_per_class
 from motionsynth.generation import Synthesizer
 from motionsynth.training.checkpoint import checkpoints, load_checkpoint
-from motionsynth.training.config import Config
+from motionsynth.training.config import Config, framing
 from motionsynth.training.run import resume, train
 
 if sys.version_info >= (3, 11):
@@ -112,10 +113,16 @@ def compare(
     overrides: list[str] = (),
     pattern: str | None = None,
     read_options: dict | None = None,
+    window_modes: tuple[str, ...] = (),
+    window: int | None = None,
+    seed_frames: int | None = None,
+    pad: str = "none",
     progress: bool = True,
 ) -> dict:
     """Train, measure and rank the preset's models; returns scoreboard.json's content.
-    ``pattern`` and ``read_options``: how ``data`` files are read (data/library.py::scan_motions)."""
+    ``pattern`` and ``read_options``: how ``data`` files are read (data/library.py::scan_motions);
+    ``window_modes``, ``window`` (default 125) and ``pad``: how they become windows (as ``data
+    prepare``); ``seed_frames`` (default 25): the models' seed and chunk length."""
     table = presets()
     if preset not in table:
         raise ConfigError(f"unknown compare preset {preset!r}; valid: {', '.join(table)}")
@@ -125,11 +132,13 @@ def compare(
     if unknown:
         raise ConfigError(f"unknown model {unknown[0]!r} for preset {preset}; valid: {', '.join(p.models)}")
     extra = _model_overrides(overrides, p)
-    configs = {
-        m: Config.from_toml(p.models[m][0], list(p.models[m][1]) + _budget(p) + extra.get(m, [])) for m in chosen
-    }
     if data is not None and not Path(data).exists():
         raise DataError(f"--data {data} does not exist (expected a prepared folder, a motion library folder or file)")
+    options = _prepare_options(p, data, window_modes, window, pad)
+    framed = framing(options.window, seed_frames or 25)
+    configs = {
+        m: Config.from_toml(p.models[m][0], [*p.models[m][1], *framed, *_budget(p), *extra.get(m, [])]) for m in chosen
+    }
     out = Path(out)
     motions = None  # read before anything is written, so that unreadable data leave nothing behind
     if data is not None and not (Path(data) / "manifest.json").is_file() and not (out / "prepared").is_dir():
@@ -140,9 +149,12 @@ def compare(
     settings = {"preset": preset, "source": source, "overrides": sorted(overrides)}
     if pattern or read_options:
         settings.update(pattern=pattern, read_options=dict(read_options or {}))
+    framing_given = {"window_modes": list(window_modes), "window": window, "seed_frames": seed_frames,
+                     "pad": None if pad == "none" else pad}  # fmt: skip
+    settings.update({k: v for k, v in framing_given.items() if v})  # older folders: none of them
     _check_settings(out, settings)
     stages.say(f"[1/5] data ({source})")
-    prepared_path = _data(stages, data, source, motions)
+    prepared_path = _data(stages, data, source, options, motions)
     prepared = load_prepared(prepared_path)
     test, train_index = prepared.select("test"), prepared.select("train")
     if test.size == 0 or train_index.size == 0:
@@ -230,7 +242,22 @@ def _motions(data, progress: bool, pattern: str | None = None, read_options: dic
     return motions
 
 
-def _data(stages: Stages, data, source: str, motions: list | None = None) -> Path:
+def _prepare_options(p: ComparePreset, data, window_modes, window: int | None, pad: str) -> PrepareOptions:
+    """How compare prepares motions; with an already prepared ``data`` folder, its windows (and
+    window options that would change them are refused)."""
+    if data is not None and (Path(data) / "manifest.json").is_file():
+        have = int(json.loads((Path(data) / "manifest.json").read_text())["options"]["window"])
+        if (window is not None and window != have) or window_modes or pad != "none":
+            raise ConfigError(f"--data {data} is prepared already ({have}-frame windows); --window, --window-mode "
+                              "and --pad apply only to data compare prepares itself")  # fmt: skip
+        window = have
+    modes = parse_window_modes(window_modes)
+    return PrepareOptions(
+        test_fraction=p.test_fraction, seed=0, window=window or PrepareOptions.window, pad=pad, **modes
+    )
+
+
+def _data(stages: Stages, data, source: str, options: PrepareOptions, motions: list | None = None) -> Path:
     """The prepared folder every model trains on: ``--data`` itself when it is one, else the
     motions (``--data``: any library, file or folder ``load_many`` reads) prepared once into
     ``DIR/prepared``."""
@@ -246,9 +273,7 @@ def _data(stages: Stages, data, source: str, motions: list | None = None) -> Pat
         motions = load_synthetic(SyntheticSpec(subjects=p.subjects), progress=stages.progress)
     elif motions is None:
         motions = _motions(data, stages.progress)
-    prepared = prepare(
-        motions, PrepareOptions(test_fraction=p.test_fraction, seed=0), source=source, progress=stages.progress
-    )
+    prepared = prepare(motions, options, source=source, progress=stages.progress)
     if p.windows_per_group:
         prepared = subset(
             prepared, cap_per_group(prepared, p.windows_per_group), prepared.select("test"), source=source

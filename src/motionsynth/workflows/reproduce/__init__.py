@@ -25,6 +25,7 @@ from motionsynth.core.atomic import write_bytes_atomic
 from motionsynth.core.errors import ConfigError, DataError
 from motionsynth.data.prepare import parse_window_modes
 from motionsynth.generation import generate_for_windows
+from motionsynth.training.config import framing
 from motionsynth.training.distributed import init_group
 from motionsynth.training.distributed import world as distributed_world
 from motionsynth.workflows.reproduce.classifiers import classify, set_name
@@ -49,6 +50,9 @@ def reproduce(
     strict: bool = False,
     scarcity_generators: str = "subset",
     window_modes: tuple[str, ...] = (),
+    window: int = 125,
+    seed_frames: int = 25,
+    pad: str = "none",
     pattern: str | None = None,
     read_options: dict | None = None,
     progress: bool = True,
@@ -64,13 +68,15 @@ def reproduce(
         raise DataError(
             f"--data {data} does not exist (expected a Body Movement Library folder, a motion file or a folder of them)"
         )
-    parse_window_modes(window_modes)  # a bad mode fails before anything is written
+    parse_window_modes(window_modes)  # a bad mode or framing fails before anything is written
+    framing(window, seed_frames)
     out = Path(out)
     p = PRESETS[preset]
     source = str(Path(data).resolve()) if data else f"synthetic:subjects={p.subjects},seed=0"
     rank, world = distributed_world()
     ctx = Context(out, p, label, strict, progress, source, scarcity_generators, rank=rank, world=world,
-                  window_modes=tuple(window_modes), pattern=pattern, read_options=dict(read_options or {}))  # fmt: skip
+                  window_modes=tuple(window_modes), window=window, seed_frames=seed_frames, pad=pad, pattern=pattern,
+                  read_options=dict(read_options or {}))  # fmt: skip
     scanned = None  # the user's data are read before anything is written: unreadable data leave nothing behind
     if ctx.main and data is not None and not is_prepared(ctx):
         ctx.say(f"[1/5] data ({source})")
@@ -91,7 +97,7 @@ def reproduce(
     ctx.barrier()
     windows = windows if windows is not None else prepared_windows(ctx, data)  # the other ranks read rank 0's
     ctx.data_stamp = file_stamp(out / "data" / "prepared" / "windows.npz")
-    evaluated = models(p, label)
+    evaluated = models(p, label, framing(window, seed_frames))
     plans = protocols(ctx, windows)
     todo = jobs(ctx, windows, plans, evaluated)
     ctx.say(f"[2/5] generators: {len(todo)} ({len(evaluated)} models; LOSO scarcity generators: {scarcity_generators})"
@@ -138,6 +144,7 @@ def _check_settings(ctx: Context) -> None:
     whose first stage never finished (e.g. unreadable --data) takes the new ones."""
     settings = {"preset": ctx.preset.name, "label": ctx.label, "strict": ctx.strict, "source": ctx.source,
                 "scarcity_generators": ctx.scarcity_generators, "window_modes": list(ctx.window_modes),
+                "window": ctx.window, "seed_frames": ctx.seed_frames, "pad": ctx.pad,
                 "pattern": ctx.pattern, "read_options": ctx.read_options}  # fmt: skip
     path = ctx.out / "settings.json"
     if path.is_file() and (ctx.out / "data" / "prepared").is_dir():
@@ -146,6 +153,7 @@ def _check_settings(ctx: Context) -> None:
         before.setdefault("window_modes", [])
         before.setdefault("pattern", None)
         before.setdefault("read_options", {})
+        before.update({k: before.get(k, v) for k, v in (("window", 125), ("seed_frames", 25), ("pad", "none"))})
         if before != settings:
             changed = ", ".join(f"{k} {before.get(k)!r} -> {v!r}" for k, v in settings.items() if before.get(k) != v)
             raise ConfigError(f"{ctx.out} holds a reproduction with other settings ({changed}); use a new --out")

@@ -23,6 +23,9 @@ class Context:
     scarcity_generators: str = "subset"  # "subset" (fair) or "full" (the first version's)
     data_stamp: str = ""  # of data/prepared/windows.npz
     window_modes: tuple[str, ...] = ()  # --window-mode values (data/prepare.py::parse_window_modes)
+    window: int = 125  # --window: frames per window
+    seed_frames: int = 25  # --seed-frames: the generators' seed (and chunk) length
+    pad: str = "none"  # --pad: sliding windows of motions shorter than one (data/segment.py::windows)
     pattern: str | None = None  # --pattern: labels from file names (data/library.py::parse_pattern)
     read_options: dict = field(default_factory=dict)  # formats.read_file options (--source-fps, --asf, ...)
     timings: dict = field(default_factory=dict)

@@ -1,5 +1,5 @@
 """Stage 1: the motions (built-in synthetic library, or ``--data``: a Body Movement Library
-folder, a motion file or a folder of them) cut into 125-frame windows."""
+folder, a motion file or a folder of them) cut into windows (125 frames unless ``--window``)."""
 
 from __future__ import annotations
 
@@ -46,7 +46,7 @@ def prepared_windows(ctx: Context, data: str | Path | None, scanned: tuple[list,
     if is_prepared(ctx):
         return load_prepared(path)
     motions, skipped = scanned if scanned is not None else read_motions(ctx, data)
-    options = PrepareOptions(**parse_window_modes(ctx.window_modes))
+    options = PrepareOptions(window=ctx.window, pad=ctx.pad, **parse_window_modes(ctx.window_modes))
     full = prepare(motions, options, source=ctx.source, progress=ctx.progress)
     full.manifest["skipped"] = [{"source": f, "reason": r} for f, r in skipped] + full.manifest["skipped"]
     if full.manifest["skipped"]:
@@ -69,6 +69,7 @@ def describe(ctx: Context, data: PreparedData) -> dict:
         "per_label": {f: dict(zip(*np.unique(v, return_counts=True))) for f, v in data.labels.items()},
         "windows_per_group_cap": ctx.preset.windows_per_group,
         "window_frames": int(data.windows.shape[1]),
+        "seed_frames": ctx.seed_frames,
         "left_out": data.manifest.get("skipped", []),
         "window_modes": list(ctx.window_modes) or ["cycle:walk", "slide"],
         "fps_by_action": {

@@ -79,10 +79,11 @@ def with_preset(name: str, **changes) -> Preset:
     return replace(PRESETS[name], **changes)
 
 
-def models(p: Preset, label: str) -> dict[str, tuple[str, Config]]:
-    """key -> (display name, Config) of every generator the preset evaluates."""
+def models(p: Preset, label: str, framed: list[str] = ()) -> dict[str, tuple[str, Config]]:
+    """key -> (display name, Config) of every generator the preset evaluates; ``framed``: the
+    overrides of :func:`motionsynth.training.config.framing` (seed and chunk length)."""
     control = ["action"] if label == "action" else ["action", "affect"]
-    extra = (f"data.control={json.dumps(control)}",)
+    extra = (*framed, f"data.control={json.dumps(control)}")
     name, overrides = p.attention
     # Table I keeps the paper's row names; the report's settings say which preset ("improved") it is
     out = {"attention": ("Attention WGAN-GP", Config.from_toml(name, [*overrides, *extra, "name='attention'"]))}
