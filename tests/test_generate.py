@@ -1,3 +1,4 @@
+import csv
 import json
 import os
 import subprocess
@@ -181,6 +182,21 @@ def test_a_timeline_is_one_continuous_take(runs, tmp_path, capsys):
     assert "lift: 2.0" in capsys.readouterr().out
     back = motionsynth.load_many(tmp_path / "t.npz")
     assert [s["action"] for s in back[0].metadata["timeline"]] == ["walk", "lift"]
+    # export, render and view show the segments
+    assert main(["export", str(tmp_path / "t.npz"), "--format", "csv", "--out", str(tmp_path / "csv")]) == 0
+    assert "the segments of 2 timeline take(s)" in capsys.readouterr().out
+    with open(tmp_path / "csv" / "t-000-walk_2_lift_2.segments.csv") as stream:
+        rows = list(csv.DictReader(stream))
+    boundary = back[0].metadata["timeline"][1]["start_frame"]
+    assert [(r["label"], int(r["start_frame"])) for r in rows] == [("walk", 0), ("lift", boundary)]
+    with open(tmp_path / "csv" / "t-000-walk_2_lift_2.csv") as stream:
+        numbers = [int(r["segment"]) for r in csv.DictReader(stream)]
+    assert numbers == [0] * boundary + [1] * (back[0].num_frames - boundary)
+    again = motionsynth.load(tmp_path / "csv" / "t-000-walk_2_lift_2.csv")  # the segment column is passed over
+    np.testing.assert_allclose(again.positions, back[0].positions, atol=1e-6)
+    from motionsynth.viz.viewer import viewer_page
+
+    assert '"segments":[{"label":"walk","start_s":0.0,' in viewer_page(back[:1])
 
 
 def test_timeline_mistakes_are_one_clear_error(runs, tmp_path, capsys):

@@ -34,7 +34,7 @@ def test_bad_output_name(tmp_path):
         write_viewer([recording()], tmp_path / "view.txt")
 
 
-def test_page_plays_in_headless_chromium(page):
+def _browser():
     if not (CHROMIUM and DRIVER):
         pytest.skip("Debian's chromium and chromium-driver are not installed (.ci/run installs them where it can)")
     webdriver = pytest.importorskip("selenium.webdriver", reason="selenium (dev extra) drives the browser")
@@ -46,7 +46,16 @@ def test_page_plays_in_headless_chromium(page):
                  "--disable-background-networking", "--disable-component-update", "--disable-sync", "--window-size=1000,700"):  # fmt: skip
         options.add_argument(flag)
     options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    driver = webdriver.Chrome(service=Service(DRIVER), options=options)
+    return webdriver.Chrome(service=Service(DRIVER), options=options)
+
+
+def _no_errors(driver):
+    errors = [entry for entry in driver.get_log("browser") if entry["level"] == "SEVERE"]
+    assert not errors, errors
+
+
+def test_page_plays_in_headless_chromium(page):
+    driver = _browser()
     try:
         driver.get(page.as_uri())
         picture = "return document.getElementById('view').toDataURL();"
@@ -58,7 +67,29 @@ def test_page_plays_in_headless_chromium(page):
         time.sleep(0.8)
         assert driver.find_element("id", "play").text == "Pause"
         assert driver.execute_script(picture) != before, "pressing play did not change the picture"
-        errors = [entry for entry in driver.get_log("browser") if entry["level"] == "SEVERE"]
-        assert not errors, errors
+        _no_errors(driver)
+    finally:
+        driver.quit()
+
+
+def test_a_timeline_take_shows_its_segments_on_the_time_slider(tmp_path):
+    walk = recording("walk")
+    segments = [
+        {"action": "walk", "affect": None, "start_frame": 0, "end_frame": 120, "start_s": 0.0, "end_s": 2.0},
+        {"action": "knock", "affect": "sad", "start_frame": 120, "end_frame": 240, "start_s": 2.0, "end_s": 4.0},
+    ]
+    take = walk.with_positions(walk.positions[:240], metadata={"timeline": segments})
+    write_viewer([take], tmp_path / "take.html")
+    driver = _browser()
+    try:
+        driver.get((tmp_path / "take.html").as_uri())
+        marks = driver.find_elements("css selector", "#marks .mark")
+        assert [m.text for m in marks] == ["walk", "knock@sad"]
+        slider = driver.find_element("id", "scrub")
+        offset = marks[1].location["x"] - slider.location["x"]
+        assert abs(offset / slider.size["width"] - 0.5) < 0.03  # the boundary at 2 s of 4 s
+        at = "return segmentAt(DATA.motions[0], arguments[0]);"
+        assert [driver.execute_script(at, t) for t in (0.5, 2.5, 4.0)] == ["walk", "knock@sad", "knock@sad"]
+        _no_errors(driver)
     finally:
         driver.quit()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import re
 from pathlib import Path
 
 from motionsynth.core.errors import MotionsynthError
@@ -17,7 +18,9 @@ def register(commands: argparse._SubParsersAction) -> None:
         description="Write every motion of FILE (any readable motion file) into --out: BVH with joint rotations from "
         "inverse kinematics on the skeleton's own tree (centimetres, Y up; helper joints <joint>.<child> where a joint "
         "has several children; each joint also carries its frame's bone length as position channels, so the file gives "
-        "the positions back exactly, unless --rigid-bones), CSV with one column per joint coordinate (metres, Z up), or NPZ.",
+        "the positions back exactly, unless --rigid-bones), CSV with one column per joint coordinate (metres, Z up), or NPZ. "
+        "A timeline's take also gets <name>.segments.csv beside it (each segment's labels, frames and seconds), and its "
+        "CSV a segment column.",
     )
     parser.add_argument("file", type=Path, help="motions to export (.npz from generate, .ptd, .bvh)")
     parser.add_argument("--format", choices=FORMATS, required=True, help="bvh, csv or npz")
@@ -33,8 +36,10 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 def run_export(args: argparse.Namespace) -> int:
     from motionsynth.api import load_many, save
+    from motionsynth.core.atomic import write_bytes_atomic
     from motionsynth.export.bvh import write_bvh
     from motionsynth.export.csv import write_csv
+    from motionsynth.formats.csvtable import format_segments
 
     motions = load_many(args.file)
     if args.out.exists() and not args.out.is_dir():
@@ -50,11 +55,15 @@ def run_export(args: argparse.Namespace) -> int:
     for i, motion in enumerate(motions):
         name = f"{stem}-{i:03d}" if len(motions) > 1 else stem
         if motion.labels:
-            name += "-" + "-".join(str(v) for _, v in sorted(motion.labels.items()))
+            name += "-" + re.sub(r"[^\w@.-]+", "_", "-".join(str(v) for _, v in sorted(motion.labels.items())))
         path = args.out / f"{name}.{args.format}"
         writers[args.format](motion, path)
         paths.append(path)
-    print(f"wrote {len(paths)} {args.format.upper()} file(s) to {args.out}")
+        if motion.segments:
+            write_bytes_atomic(args.out / f"{name}.segments.csv", format_segments(motion).encode())
+    takes = sum(bool(m.segments) for m in motions)
+    print(f"wrote {len(paths)} {args.format.upper()} file(s) to {args.out}"
+          + (f", and the segments of {takes} timeline take(s) as .segments.csv" if takes else ""))  # fmt: skip
     if args.format == "bvh" and args.rigid_bones:
         from motionsynth.evaluation.metrics import rigid_bone_deviation
 

@@ -66,6 +66,19 @@ class Motion:
         return self.num_frames / self.fps
 
     @property
+    def segments(self) -> list[dict]:
+        """A timeline's take: its segments (labels, start and end frame and second); [] else."""
+        return list(self.metadata.get("timeline", []))
+
+    def segment_at(self, seconds: float) -> dict | None:
+        """The timeline segment playing at ``seconds`` (the last one from its end on); None
+        for a motion that is not a timeline's take."""
+        for segment in self.segments:
+            if segment["start_s"] <= seconds < segment["end_s"]:
+                return segment
+        return self.segments[-1] if self.segments and seconds >= self.segments[-1]["end_s"] else None
+
+    @property
     def gap_count(self) -> int:
         """Number of (frame, joint) markers that were missing and filled."""
         return 0 if self.gaps is None else int(self.gaps.sum())
@@ -83,3 +96,8 @@ class Motion:
             f"{self.subject or '?'} [{labels}] {self.num_frames} frames at {self.fps:g} fps "
             f"({self.duration:.1f} s) from {self.source or 'memory'}"
         )
+
+
+def segment_text(segment: dict) -> str:
+    """A timeline segment's labels as every output writes them: ``knock`` or ``walk@sad``."""
+    return str(segment["action"]) + (f"@{segment['affect']}" if segment.get("affect") else "")

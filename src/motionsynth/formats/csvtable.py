@@ -26,7 +26,7 @@ import numpy as np
 
 from motionsynth.core.atomic import write_bytes_atomic
 from motionsynth.core.errors import MotionFormatError
-from motionsynth.core.motion import Motion
+from motionsynth.core.motion import Motion, segment_text
 from motionsynth.core.skeleton import BML15, Skeleton
 from motionsynth.formats.bvh import Y_UP_TO_Z_UP, mirror_map
 from motionsynth.formats.text import read_text
@@ -175,13 +175,33 @@ def read_csv(
 
 
 def format_csv(motion: Motion) -> str:
-    """Columns ``frame, time_s, <joint>_x, <joint>_y, <joint>_z, ...`` in metres, Z up."""
+    """Columns ``frame, time_s, <joint>_x, <joint>_y, <joint>_z, ...`` in metres, Z up; a
+    timeline's take has a last column ``segment``, each frame's segment number (0, 1, ...;
+    their labels in :func:`format_segments`), which readers of joint columns pass over."""
     header = ["frame", "time_s"] + [f"{name}_{axis}" for name in motion.skeleton.joint_names for axis in "xyz"]
     frames = np.arange(motion.num_frames)
-    table = np.column_stack([frames, frames / motion.fps, motion.positions.reshape(motion.num_frames, -1)])
+    columns = [frames, frames / motion.fps, motion.positions.reshape(motion.num_frames, -1)]
+    formats = ["%d", "%.6f"] + ["%.6f"] * (3 * motion.skeleton.num_joints)
+    if motion.segments:
+        number = np.zeros(motion.num_frames, dtype=np.int64)
+        for i, segment in enumerate(motion.segments):
+            number[segment["start_frame"] : segment["end_frame"]] = i
+        header, formats = header + ["segment"], formats + ["%d"]
+        columns.append(number)
     buffer = io.StringIO()
-    np.savetxt(buffer, table, delimiter=",", header=",".join(header), comments="",
-               fmt=["%d", "%.6f"] + ["%.6f"] * (table.shape[1] - 2))  # fmt: skip
+    np.savetxt(buffer, np.column_stack(columns), delimiter=",", header=",".join(header), comments="", fmt=formats)
+    return buffer.getvalue()
+
+
+def format_segments(motion: Motion) -> str:
+    """A timeline take's segments as CSV: ``segment, label, action, affect, start_frame,
+    end_frame, start_s, end_s`` (frames of the motion; end exclusive)."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(["segment", "label", "action", "affect", "start_frame", "end_frame", "start_s", "end_s"])
+    for i, s in enumerate(motion.segments):
+        writer.writerow([i, segment_text(s), s["action"], s.get("affect") or "", s["start_frame"], s["end_frame"],
+                         f"{s['start_s']:.6f}", f"{s['end_s']:.6f}"])  # fmt: skip
     return buffer.getvalue()
 
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from motionsynth.core.atomic import atomic_path
 from motionsynth.core.errors import MotionsynthError
-from motionsynth.core.motion import Motion
+from motionsynth.core.motion import Motion, segment_text
 from motionsynth.core.progress import track
 
 ANIMATION_SUFFIXES = (".mp4", ".gif")
@@ -95,7 +95,8 @@ def render_animation(
             pose = motion.positions[min(int(t * motion.fps), motion.num_frames - 1)]
             for line, (a, b) in zip(lines, motion.skeleton.bones):
                 line.set_data_3d([pose[a, 0], pose[b, 0]], [pose[a, 1], pose[b, 1]], [pose[a, 2], pose[b, 2]])
-            clock.set_text(f"{min(t, motion.duration):.2f} s")
+            segment = motion.segment_at(t)
+            clock.set_text(f"{min(t, motion.duration):.2f} s" + ("" if segment is None else f"  {segment_text(segment)}"))
         figure.canvas.draw()
         frames.append(np.asarray(figure.canvas.buffer_rgba())[..., :3].copy())
     plt.close(figure)
@@ -128,11 +129,9 @@ def _write_frames(frames: list[np.ndarray], out: Path, fps: float) -> None:
 
 
 def segment_label(motion: Motion, seconds: float) -> str:
-    """For a timeline's take, the action (and affect) of the segment at ``seconds`` ("" else)."""
-    for segment in motion.metadata.get("timeline", []):
-        if segment["start_s"] <= seconds < segment["end_s"] or seconds >= segment["end_s"] == motion.duration:
-            return f"\n{segment['action']}" + (f"@{segment['affect']}" if segment.get("affect") else "")
-    return ""
+    """For a timeline's take, a new line and the segment at ``seconds`` ("" else)."""
+    segment = motion.segment_at(seconds)
+    return "" if segment is None else "\n" + segment_text(segment)
 
 
 def pose_strip(

@@ -3,7 +3,8 @@
 No network access is needed to open it: the motions are embedded as JSON (positions in
 millimetres, integers) and drawn on a canvas by a small script in the page. Controls: play /
 pause, a time slider, playback speed, drag to orbit the camera, and a list to pick motions;
-ticking several shows them side by side.
+ticking several shows them side by side. A timeline's take shows its current segment beside
+its name, and the time slider marks the segment boundaries with their labels.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import numpy as np
 
 from motionsynth.core.atomic import write_bytes_atomic
 from motionsynth.core.errors import MotionsynthError
-from motionsynth.core.motion import Motion
+from motionsynth.core.motion import Motion, segment_text
 
 _PAGE = """<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>motionsynth viewer</title>
@@ -28,11 +29,14 @@ body{margin:0;font:13px sans-serif;display:flex;height:100vh}
 #view{flex:1;width:100%;background:#fff;cursor:grab}
 label{display:block;margin:3px 0}
 .labels{color:#666;font-size:11px}
+#track{flex:1;position:relative;padding-bottom:14px}
+#track input{width:100%;margin:0}
+.mark{position:absolute;top:0;height:30px;border-left:2px solid #d62728;font-size:10px;color:#d62728;padding-left:2px;white-space:nowrap;pointer-events:none}
 </style></head><body>
 <div id="side"><b>Motions</b><div id="list"></div></div>
 <div id="main"><div id="bar">
 <button id="play">Play</button>
-<input id="scrub" type="range" min="0" max="1000" value="0" style="flex:1">
+<div id="track"><input id="scrub" type="range" min="0" max="1000" value="0"><div id="marks"></div></div>
 <span id="clock">0.00 s</span>
 <select id="speed"><option value="0.25">0.25x</option><option value="0.5">0.5x</option><option value="1" selected>1x</option><option value="2">2x</option></select>
 </div><canvas id="view"></canvas></div>
@@ -44,11 +48,25 @@ const playButton = document.getElementById("play"), clock = document.getElementB
 let playing = false, time = 0, last = null, azimuth = -1.2, elevation = 0.25, drag = null;
 const shown = DATA.motions.map((_, i) => i < 2);
 const duration = () => Math.max(...DATA.motions.filter((_, i) => shown[i]).map(m => m.frames / m.fps), 0.001);
+function segmentAt(m, t) {
+  const s = m.segments.find(s => t >= s.start_s && t < s.end_s);
+  return s ? s.label : (m.segments.length ? m.segments[m.segments.length - 1].label : "");
+}
+function drawMarks() {  // the segment boundaries of the first shown take, on the time slider
+  const marks = document.getElementById("marks"); marks.innerHTML = "";
+  const take = DATA.motions.find((m, i) => shown[i] && m.segments.length);
+  if (!take) return;
+  take.segments.forEach(s => {
+    const mark = document.createElement("div"); mark.className = "mark";
+    mark.style.left = (100 * s.start_s / duration()) + "%"; mark.textContent = s.label;
+    marks.appendChild(mark);
+  });
+}
 DATA.motions.forEach((m, i) => {
   const row = document.createElement("label");
   const box = document.createElement("input");
   box.type = "checkbox"; box.checked = shown[i];
-  box.addEventListener("change", () => { shown[i] = box.checked; draw(); });
+  box.addEventListener("change", () => { shown[i] = box.checked; drawMarks(); draw(); });
   row.appendChild(box);
   row.appendChild(document.createTextNode(" " + m.name));
   const small = document.createElement("div"); small.className = "labels"; small.textContent = m.labels;
@@ -84,6 +102,7 @@ function draw() {
       ctx.strokeStyle = m.colours[s]; ctx.beginPath(); ctx.moveTo(p[0], p[1]); ctx.lineTo(q[0], q[1]); ctx.stroke();
     });
     ctx.fillStyle = "#222"; ctx.fillText(m.name + "  " + m.labels, w * k + 8, 16);
+    if (m.segments.length) { ctx.fillStyle = "#d62728"; ctx.fillText("now: " + segmentAt(m, time), w * k + 8, 32); }
   });
   clock.textContent = time.toFixed(2) + " s";
   scrub.value = Math.round(1000 * time / duration());
@@ -107,7 +126,7 @@ window.addEventListener("mousemove", e => {
   elevation = Math.max(-1.4, Math.min(1.4, drag[3] + (e.clientY - drag[1]) * 0.01)); draw();
 });
 window.addEventListener("resize", draw);
-draw();
+drawMarks(); draw();
 </script></body></html>
 """
 
@@ -123,6 +142,10 @@ def _entry(motion: Motion, index: int) -> dict:
     return {
         "name": f"{index}: {motion.subject or motion.source or 'motion'}",
         "labels": labels,
+        "segments": [
+            {"label": segment_text(s), "start_s": float(s["start_s"]), "end_s": float(s["end_s"])}
+            for s in motion.metadata.get("timeline", [])
+        ],
         "fps": motion.fps,
         "frames": motion.num_frames,
         "joints": s.num_joints,
