@@ -43,6 +43,7 @@ def main() -> None:
     parser.add_argument("--timeline", default="walk:5,knock:5,lift:5,throw:5")
     parser.add_argument("--samples", type=int, default=16)
     parser.add_argument("--blend-chunks", type=int, default=0)
+    parser.add_argument("--transition", choices=("reseed", "control"), default="reseed")
     parser.add_argument("--picture", type=Path, help="write a pose strip of the first sample")
     args = parser.parse_args()
     synthesizer = Synthesizer.from_run(args.run)
@@ -54,26 +55,35 @@ def main() -> None:
     print("recognition evaluator (trained once on the real training windows, cached) ...", flush=True)
     evaluator = evaluator_for(clips[train], labels[train], clips[test], labels[test], presets()["quick"].classifier,
                               cache_dir())  # fmt: skip
-    takes = synthesizer.sample(timeline=args.timeline, count=args.samples, seed=11, blend_chunks=args.blend_chunks)
+    takes = synthesizer.sample(timeline=args.timeline, count=args.samples, seed=11, blend_chunks=args.blend_chunks,
+                               transition=args.transition)  # fmt: skip
     positions = np.stack([t.positions for t in takes]).astype(np.float64)
     fps = takes[0].fps
     segments = takes[0].metadata["timeline"]
-    out: dict = {"timeline": args.timeline, "samples": args.samples, "fps": fps, "evaluator_accuracy": evaluator.accuracy,
+    out: dict = {"timeline": args.timeline, "transition": args.transition, "samples": args.samples, "fps": fps, "evaluator_accuracy": evaluator.accuracy,
                  "boundaries": [], "segments": []}  # fmt: skip
-    for segment in segments[1:]:
+
+    def real_step(segment: dict) -> float:  # real median frame step of the segment's action, at the take's rate
+        real = data.windows[labels == segment["action"]].astype(np.float64)
+        return float(np.median(frame_steps(real))) * segment["fps"] / fps
+
+    for before, segment in zip(segments, segments[1:]):
         b = segment["start_frame"]
         jump = float(np.linalg.norm(positions[:, b] - positions[:, b - 1], axis=-1).mean())
-        real = data.windows[labels == segment["action"]].astype(np.float64)
-        real_step = float(np.median(frame_steps(real))) * segment["fps"] / fps  # at the take's rate
+        reference = max(real_step(before), real_step(segment))  # leaving a walk, a walking step is no jump
         around = float(np.median(frame_steps(positions[:, b - 10 : b + 10])))
-        out["boundaries"].append({"into": segment["action"], "frame": b, "jump_over_real_step": jump / real_step,
+        out["boundaries"].append({"from": before["action"], "into": segment["action"], "frame": b,
+                                  "jump_over_real_step": jump / reference,
+                                  "jump_over_real_step_of_new_action": jump / real_step(segment),
                                   "jump_over_own_step_nearby": jump / around})  # fmt: skip
     for segment in segments:
         clip = resample(positions, fps, segment["start_s"] + 1.0, segment["fps"], clips.shape[1])
         _, predicted = evaluator.features(flat(clip.astype(np.float32)))
         wanted = evaluator.labels([segment["action"]] * len(clip))
         room = segment["end_s"] - segment["start_s"] - 1.0
+        named = dict(zip(*np.unique(np.asarray(evaluator.classes)[predicted], return_counts=True)))
         out["segments"].append({"action": segment["action"], "recognised": float(np.mean(predicted == wanted)),
+                                "recognised_as": {str(k): int(v) for k, v in named.items()},
                                 "seconds_judged": clips.shape[1] / segment["fps"], "seconds_available": room})  # fmt: skip
     print(json.dumps(out, indent=1))
     if args.picture:

@@ -284,3 +284,31 @@ def training_data(runs):
     from motionsynth.training.run import prepared_path
 
     return prepared_path(runs["attention"])
+
+
+def test_a_reseed_transition_eases_into_a_seed_of_the_new_action_with_exact_bones(runs):
+    from motionsynth.core.skeleton import BML15, bone_lengths
+    from motionsynth.data.preprocess import canonicalise, resample
+    from motionsynth.generation.timeline import transition_frames
+    from tests.helpers import recording
+
+    walk = canonicalise(resample(recording("walk", "neutral", 0), 30.0)).positions[None, :25]
+    knock = canonicalise(resample(recording("knock", "neutral", 1), 30.0)).positions[None, 40:65]
+    frames = transition_frames(walk, knock, BML15)
+    lengths = bone_lengths(walk.astype(np.float64), BML15.bones).mean(axis=1)
+    np.testing.assert_allclose(bone_lengths(frames, BML15.bones), np.repeat(lengths[:, None], 25, 1), atol=1e-5)
+    first_step = np.linalg.norm(frames[0, 0] - walk[0, -1], axis=-1).mean()
+    walking_step = np.median(np.linalg.norm(np.diff(walk[0], axis=0), axis=-1).mean(axis=-1))
+    assert first_step < walking_step  # eases out of the last pose (within a real frame step: bones made exact)
+    from motionsynth.core.skeleton import set_bone_lengths
+
+    np.testing.assert_allclose(frames[0, -1], set_bone_lengths(knock[0, -1], BML15, lengths[0]), atol=1e-5)  # ...in
+    synthesizer = Synthesizer.from_run(runs["attention"])
+    reseeded = synthesizer.sample(timeline="walk:2,knock:2", count=2, seed=3)
+    control = synthesizer.sample(timeline="walk:2,knock:2", count=2, seed=3, transition="control")
+    cut = reseeded[0].metadata["timeline"][1]["start_frame"]
+    np.testing.assert_array_equal(reseeded[0].positions[:cut], control[0].positions[:cut])
+    assert not np.allclose(reseeded[0].positions[cut:], control[0].positions[cut:])
+    assert reseeded[0].metadata["transition"] == "reseed" and control[0].metadata["transition"] == "control"
+    with pytest.raises(LabelError, match="transition must be one of reseed, control"):
+        synthesizer.sample(timeline="walk:2,knock:2", transition="cut")

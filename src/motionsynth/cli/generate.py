@@ -31,6 +31,11 @@ def register(commands: argparse._SubParsersAction) -> None:
         "--blend-chunks", type=int, default=0, metavar="N",
         help="with --timeline: blend the control over N generator calls after each boundary (default 0: switch)",
     )  # fmt: skip
+    parser.add_argument(
+        "--transition", choices=("reseed", "control"), default="reseed",
+        help="with --timeline: reseed (default: each new segment eases from the last pose into a stored seed of its "
+        "labels, then the generator continues) or control (only the control vector changes)",
+    )  # fmt: skip
     parser.add_argument("--count", type=int, default=1, help="number of motions (default 1)")
     parser.add_argument("--seed", type=int, default=0, help="random seed for seeds and noise (default 0)")
     source = parser.add_mutually_exclusive_group()
@@ -133,6 +138,7 @@ def run_generate(args: argparse.Namespace) -> int:
         keep_bones=args.keep_bones,
         timeline=timeline,
         blend_chunks=args.blend_chunks,
+        transition=args.transition,
         temperature=args.temperature,
     )
     save(motions, args.out)
@@ -230,4 +236,5 @@ def _shard(args, synthesizer, number: int, size: int) -> list:
     makes the same shards as an uninterrupted one."""
     return synthesizer.sample(action=args.action, affect=args.affect, seconds=args.seconds, count=size,
                               seed=args.seed + number, keep_bones=args.keep_bones, timeline=_timeline(args),
-                              blend_chunks=args.blend_chunks, temperature=args.temperature)  # fmt: skip
+                              blend_chunks=args.blend_chunks, transition=args.transition,
+                              temperature=args.temperature)  # fmt: skip

@@ -116,24 +116,41 @@ class Synthesizer:
         """``count`` training seeds stored in the checkpoint for these labels, and their fps:
         seeds of exactly these labels where the checkpoint keeps them per combination (runs
         conditioned on several fields), else of the first field's value."""
+        prior, fps = self.seed_bank(labels)
+        return prior[rng.integers(0, len(prior), size=count)], fps
+
+    def seed_bank(self, labels: Mapping[str, str]) -> tuple[np.ndarray, float]:
+        """Every normalised seed (N, P, C) the checkpoint stores for these labels, and their fps
+        (see :meth:`default_seeds`)."""
         bank = self.payload.get("seeds", {})
         fields = bank.get("fields", [])
         combined = bank.get("combined", {})
         if combined and all(f in labels for f in fields):
             key = "|".join(str(labels[f]) for f in fields)
             if key in combined:
-                entry = combined[key]
-                prior = entry["prior"].numpy()
-                return prior[rng.integers(0, len(prior), size=count)], float(entry["fps"])
+                return combined[key]["prior"].numpy(), float(combined[key]["fps"])
         field = bank.get("field")
         key = labels.get(field) if field else None
         if key is None or key not in bank.get("values", {}):
             raise LabelError(
                 f"the checkpoint stores seeds per {field}; give --{field} (valid: {', '.join(bank.get('values', {}))})"
             )
-        entry = bank["values"][key]
-        prior = entry["prior"].numpy()
-        return prior[rng.integers(0, len(prior), size=count)], float(entry["fps"])
+        return bank["values"][key]["prior"].numpy(), float(bank["values"][key]["fps"])
+
+    def _reseed(self, labels: list[dict]):
+        """The reseed transition of a timeline: into segment i, ease from the take's last pose
+        into the stored seed of segment i's labels whose first pose is nearest it."""
+        from motionsynth.generation.timeline import transition_frames
+
+        def reseed(i: int, history: np.ndarray) -> np.ndarray:
+            bank = self.seed_bank(labels[i])[0]  # (N, P, C)
+            nearest = np.linalg.norm(bank[None, :, 0] - history[:, None, -1], axis=-1).argmin(axis=1)
+            shape = (*history.shape[:2], self.skeleton.num_joints, 3)
+            metres = [self.normaliser.inverse(x).reshape(shape) for x in (history, bank[nearest])]
+            frames = transition_frames(metres[0], metres[1], self.skeleton)
+            return self.normaliser.transform(frames).reshape(history.shape)
+
+        return reseed
 
     def seeds_from(self, motion, labels: Mapping[str, str], count: int = 1) -> tuple[np.ndarray, float]:
         """Normalised seeds (count, P, C) from a real Motion's first P frames, prepared as the
@@ -165,6 +182,7 @@ class Synthesizer:
         keep_bones: bool = False,
         timeline=None,
         blend_chunks: int = 0,
+        transition: str = "reseed",
         temperature: float = 1.0,
     ) -> list:
         """``count`` motions of ``seconds`` (seed frames included) for the given labels, or
@@ -182,6 +200,9 @@ class Synthesizer:
                 (action, seconds[, affect]) tuples; replaces action, affect and seconds.
             blend_chunks: with a timeline, blend the control linearly over this many
                 generator calls after each boundary (0: switch at once).
+            transition: with a timeline, ``"reseed"`` (each new segment eases from the last
+                pose into a stored seed of its labels, then the generator continues) or
+                ``"control"`` (only the control changes; docs/generation.md compares them).
         Returns:
             Motions in metres (canonical frame) with labels, model, run, step and seed in
             their metadata; a timeline's motions carry ``metadata["timeline"]`` (each
@@ -200,7 +221,8 @@ class Synthesizer:
             first = as_first_labels(timeline, action, affect, self)
             seeds, fps = self.seeds_from(seeds, first, count)
         if timeline is not None:
-            return self._sample_timeline(timeline, count, seed, seeds, fps, keep_bones, blend_chunks, temperature)
+            return self._sample_timeline(timeline, count, seed, seeds, fps, keep_bones, blend_chunks, transition,
+                                         temperature)  # fmt: skip
         labels = self.labels_for(action, affect)
         one_hot = self.control(labels)  # refuses missing fields, listing their valid values
         rng = np.random.default_rng(seed)
@@ -222,9 +244,12 @@ class Synthesizer:
             keep_bones=keep_bones, temperature=temperature, weights=self.weights,
         )  # fmt: skip
 
-    def _sample_timeline(self, timeline, count, seed, seeds, fps, keep_bones, blend_chunks, temperature) -> list:
-        from motionsynth.generation.timeline import as_segments, roll
+    def _sample_timeline(self, timeline, count, seed, seeds, fps, keep_bones, blend_chunks, transition,
+                         temperature) -> list:  # fmt: skip
+        from motionsynth.generation.timeline import TRANSITIONS, as_segments, roll
 
+        if transition not in TRANSITIONS:
+            raise LabelError(f"transition must be one of {', '.join(TRANSITIONS)}, got {transition!r}")
         segments = as_segments(timeline)
         labels = [self.labels_for(s.action, s.affect) for s in segments]
         controls = np.stack([self.control(x) for x in labels])  # refuses unknown or missing labels
@@ -247,12 +272,15 @@ class Synthesizer:
             return future.cpu().numpy()
 
         out_fps = max(rates)
-        take, records = roll(call, seeds, fps, segments, controls, rates, c.prior, c.future, blend_chunks, out_fps)
+        reseed = self._reseed(labels) if transition == "reseed" else None
+        take, records = roll(call, seeds, fps, segments, controls, rates, c.prior, c.future, blend_chunks, out_fps,
+                             reseed)  # fmt: skip
         text = ",".join(f"{s.action}{'@' + s.affect if s.affect else ''}:{s.seconds:g}" for s in segments)
         return self.to_motions(
             take, [{"timeline": text}] * len(seeds), [out_fps] * len(seeds), seed=seed,
             seed_frames=int(round(c.prior / fps * out_fps)),
-            keep_bones=keep_bones, timeline=records, blend_chunks=blend_chunks, temperature=temperature,
+            keep_bones=keep_bones, timeline=records, blend_chunks=blend_chunks, transition=transition,
+            temperature=temperature,
             weights=self.weights,
         )  # fmt: skip
 

@@ -2,16 +2,24 @@
 
 The generator is autoregressive and conditioned chunk by chunk, so a timeline is a control
 vector per generator call (boundaries fall on call starts), optionally blended linearly over
-``blend_chunks`` calls, each call at its segment's own frame rate (``roll``).
+``blend_chunks`` calls, each call at its segment's own frame rate (``roll``). With the
+``reseed`` transition (the default) each new segment first eases from the take's last pose
+into a stored seed of its labels (:func:`transition_frames`), as a motion graph joins clips,
+and the generator continues from there: the control alone does not stop a gait the history
+is continuing.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
 from motionsynth.core.errors import LabelError
+from motionsynth.core.skeleton import Skeleton, bone_lengths, set_bone_lengths
+
+TRANSITIONS = ("reseed", "control")
 
 
 @dataclass(frozen=True)
@@ -64,8 +72,23 @@ def _at(times: np.ndarray, values: np.ndarray, query: np.ndarray) -> np.ndarray:
     return (1 - w) * values[:, left] + w * values[:, right]
 
 
+def transition_frames(history: np.ndarray, seeds: np.ndarray, skeleton: Skeleton) -> np.ndarray:
+    """(B, P, J, 3) frames that ease from the last pose of ``history`` (B, P, J, 3) into
+    ``seeds`` (B, P, J, 3), all in the body frame (pelvis over the origin, facing +X): frame k
+    is the last pose blended with the seed's frame k by a smoothstep that reaches the seed at
+    the last frame, every frame with the history's mean bone lengths (the seed retargeted, so
+    the body keeps its size and the bones stay exact)."""
+    lengths = bone_lengths(history.astype(np.float64), skeleton.bones).mean(axis=1)  # (B, S)
+    seeds = set_bone_lengths(seeds, skeleton, lengths[:, None])
+    t = (np.arange(seeds.shape[1]) + 1) / seeds.shape[1]
+    w = (t * t * (3 - 2 * t))[None, :, None, None]
+    blended = (1 - w) * history[:, -1:].astype(np.float64) + w * seeds
+    return set_bone_lengths(blended, skeleton, lengths[:, None]).astype(np.float32)
+
+
 def roll(call, seeds: np.ndarray, seed_fps: float, segments: list[Segment], controls: np.ndarray,
-         rates: list[float], prior: int, future: int, blend_chunks: int, out_fps: float
+         rates: list[float], prior: int, future: int, blend_chunks: int, out_fps: float,
+         reseed: Callable[[int, np.ndarray], np.ndarray] | None = None,
          ) -> tuple[np.ndarray, list[dict]]:  # fmt: skip
     """A timeline rolled out at each segment's own frame rate, resampled to ``out_fps``.
 
@@ -75,7 +98,9 @@ def roll(call, seeds: np.ndarray, seed_fps: float, segments: list[Segment], cont
     that rate, its ``future`` frames continue at that rate. ``call(history (B, P, C), control
     (B, Y)) -> (B, F, C)`` is one generator call. Segment i starts with the first call after
     the take has covered the segments before it; with ``blend_chunks`` the control moves
-    linearly from the previous segment's over that many calls. Returns the normalised take
+    linearly from the previous segment's over that many calls. ``reseed(i, history (B, P, C))
+    -> (B, P, C)``, where given, makes the frames that begin segment i > 0 at its rate from the
+    take's last ``prior`` frames at that rate (the generator continues from them). Returns the normalised take
     (B, frames, C) at ``out_fps`` and each segment's start and end (seconds and frames)."""
     if blend_chunks < 0:
         raise LabelError(f"blend_chunks must be 0 or more, got {blend_chunks}")
@@ -88,6 +113,10 @@ def roll(call, seeds: np.ndarray, seed_fps: float, segments: list[Segment], cont
     for i, (segment, rate) in enumerate(zip(segments, rates, strict=True)):
         starts.append(float(times[-1]) if i else 0.0)
         calls = 0
+        if i and reseed is not None:
+            history = _at(times, values, times[-1] - np.arange(prior - 1, -1, -1) / rate)
+            times = np.concatenate([times, times[-1] + (np.arange(prior) + 1) / rate])
+            values = np.concatenate([values, reseed(i, history.astype(np.float32))], axis=1)
         while times[-1] < ends[i] - 1e-9:
             history = _at(times, values, times[-1] - np.arange(prior - 1, -1, -1) / rate)
             w = (calls + 1) / (blend_chunks + 1) if i and calls < blend_chunks else 1.0

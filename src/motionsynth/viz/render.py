@@ -96,7 +96,9 @@ def render_animation(
             for line, (a, b) in zip(lines, motion.skeleton.bones):
                 line.set_data_3d([pose[a, 0], pose[b, 0]], [pose[a, 1], pose[b, 1]], [pose[a, 2], pose[b, 2]])
             segment = motion.segment_at(t)
-            clock.set_text(f"{min(t, motion.duration):.2f} s" + ("" if segment is None else f"  {segment_text(segment)}"))
+            clock.set_text(
+                f"{min(t, motion.duration):.2f} s" + ("" if segment is None else f"  {segment_text(segment)}")
+            )
         figure.canvas.draw()
         frames.append(np.asarray(figure.canvas.buffer_rgba())[..., :3].copy())
     plt.close(figure)
