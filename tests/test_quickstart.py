@@ -29,6 +29,20 @@ def test_quickstart_end_to_end_with_tiny_networks(tmp_path, capsys):
     assert {m.labels["action"] for m in samples} == {"knock", "lift", "throw", "walk"}
     assert all(m.num_frames == 125 and m.source == "generated" for m in samples)
     assert (tmp_path / "prepared" / "manifest.json").is_file() and list((tmp_path / "runs").iterdir())
+    timeline = report["timeline"]  # measured as benchmarks/bench_timeline.py measures it
+    assert [s["action"] for s in timeline["segments"]] == ["walk", "knock", "lift", "throw"]
+    assert len(timeline["boundaries"]) == 3 and timeline["takes"] == 16 and "timeline walk:5,knock:5" in out
+    from PIL import Image
+
+    from motionsynth.data.prepare import load_prepared
+    from motionsynth.generation import Synthesizer
+    from motionsynth.workflows.quickstart import draw_timeline
+
+    run = next((tmp_path / "runs").iterdir())
+    drawn = draw_timeline(Synthesizer.from_run(run), load_prepared(tmp_path / "prepared"), tmp_path, progress=False)
+    with Image.open(drawn["timeline_gif"]) as gif:
+        assert gif.n_frames == 150  # 15 s at 10 frames a second
+    assert Image.open(drawn["timeline_strip"]).size[0] > 500
 
 
 @pytest.mark.slow
@@ -42,4 +56,4 @@ def test_quickstart_preset_meets_its_checks(tmp_path):
     held-out real data (docs/improved-model.md)."""
     report = quickstart(tmp_path, progress=False)
     assert report["all_checks_pass"], report["summary"]
-    assert {"viewer", "gif", "pose_strip"} <= set(report["pictures"])
+    assert {"viewer", "gif", "pose_strip", "timeline_gif", "timeline_strip"} <= set(report["pictures"])

@@ -40,6 +40,10 @@ def run_quickstart(args: argparse.Namespace) -> int:
         print(f"  {name}: {value:.4g}")
     for name, ok in report["checks"].items():
         print(f"  {'PASS' if ok else 'FAIL'} {name}")
+    t = report["timeline"]
+    print(f"timeline {t['timeline']} ({t['takes']} takes): seams "
+          + ", ".join(f"{b['jump_over_real_step']:.2f}" for b in t["boundaries"]) + " x the real frame step; recognised "
+          + ", ".join(f"{s['action']} {100 * s['recognised']:.0f} %" for s in t["segments"]) + " (goals: <= 2, >= 80 %)")  # fmt: skip
     for name, path in report["pictures"].items():
         print(f"{name}: {path}")
     print(f"report: {args.out / 'quickstart.json'}")

@@ -61,7 +61,7 @@ def as_segments(timeline) -> list[Segment]:
     return out
 
 
-def _at(times: np.ndarray, values: np.ndarray, query: np.ndarray) -> np.ndarray:
+def at_times(times: np.ndarray, values: np.ndarray, query: np.ndarray) -> np.ndarray:
     """(B, T, C) values at ``times`` (T,) linearly interpolated at ``query`` (Q,) -> (B, Q, C);
     queries outside the times take the nearest end."""
     query = np.clip(query, times[0], times[-1])
@@ -114,11 +114,11 @@ def roll(call, seeds: np.ndarray, seed_fps: float, segments: list[Segment], cont
         starts.append(float(times[-1]) if i else 0.0)
         calls = 0
         if i and reseed is not None:
-            history = _at(times, values, times[-1] - np.arange(prior - 1, -1, -1) / rate)
+            history = at_times(times, values, times[-1] - np.arange(prior - 1, -1, -1) / rate)
             times = np.concatenate([times, times[-1] + (np.arange(prior) + 1) / rate])
             values = np.concatenate([values, reseed(i, history.astype(np.float32))], axis=1)
         while times[-1] < ends[i] - 1e-9:
-            history = _at(times, values, times[-1] - np.arange(prior - 1, -1, -1) / rate)
+            history = at_times(times, values, times[-1] - np.arange(prior - 1, -1, -1) / rate)
             w = (calls + 1) / (blend_chunks + 1) if i and calls < blend_chunks else 1.0
             control = (1 - w) * controls[i - 1] + w * controls[i] if i else controls[i]
             future_frames = call(
@@ -131,7 +131,7 @@ def roll(call, seeds: np.ndarray, seed_fps: float, segments: list[Segment], cont
             raise LabelError(f"timeline segment {i + 1} ({segment.action}, {segment.seconds:g} s) is shorter than one "
                              f"generator call ({future / rate:.2f} s at {rate:.4g} fps) and would never be generated")  # fmt: skip
     frames = int(round(ends[-1] * out_fps))
-    take = _at(times, values, np.arange(frames) / out_fps)
+    take = at_times(times, values, np.arange(frames) / out_fps)
     bounds = [int(round(t * out_fps)) for t in starts] + [frames]
     records = [{**asdict(segment), "fps": float(rate), "start_frame": bounds[i], "end_frame": bounds[i + 1],
                 "start_s": bounds[i] / out_fps, "end_s": bounds[i + 1] / out_fps}

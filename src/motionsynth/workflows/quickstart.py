@@ -29,6 +29,8 @@ from motionsynth.training.run import train
 SAMPLES_PER_ACTION = 16
 STEPS = 4  # 25 seed frames + 4 x 25 generated = 125, as the paper
 ROLLOUT_SECONDS = 30.0
+DEMO_TIMELINE = "walk:3,knock:4,lift:4,throw:4"  # 15 s through all four actions (timeline.gif)
+MEASURED_TIMELINE = "walk:5,knock:5,lift:5,throw:5"  # room to judge each segment from 1 s in
 EVALUATOR = ClassifierConfig(steps=300, batch_size=32, hidden=32, features=32)  # as compare --preset quick
 
 
@@ -63,6 +65,7 @@ def quickstart(
     overrides = [f"train.iterations={iterations}"] if iterations else []
     run = train(Config.from_toml(config, overrides), data_path, out / "runs", progress=progress)
     report = check_samples(run, data_path, out / "samples.npz")
+    report["timeline"] = measure_timeline(run, data_path)
     report["data"] = "SYNTHETIC (motionsynth's built-in library; not motion capture)"
     report["run"] = str(run)
     report["pictures"] = draw_pictures(run, data_path, out, progress) if pictures else {}
@@ -107,7 +110,47 @@ def draw_pictures(run: Path, data_path: Path, out: Path, progress: bool) -> dict
     pair_titles = [t for a in range(len(real)) for t in (titles[a], titles[len(real) + a])]
     written["pose_strip"] = str(pose_strip(pairs, out / "samples-strip.png", titles=pair_titles))
     written["rollout_strip"] = str(pose_strip(long, out / "rollouts-strip.png", poses=12, titles=long_titles))
-    return written
+    return {**written, **draw_timeline(synthesizer, data, out, progress)}
+
+
+def draw_timeline(synthesizer: Synthesizer, data, out: Path, progress: bool) -> dict:
+    """The DEMO_TIMELINE take from a held-out walk's seed: ``timeline.gif`` and
+    ``timeline-strip.png``, each pose labelled with its segment."""
+    from motionsynth.viz.render import pose_strip, render_animation
+
+    walk = _test_seeds(data, "walk", 1)
+    seed = synthesizer.normaliser.transform(data.windows[walk, : synthesizer.config.model.prior])
+    take = synthesizer.sample(timeline=DEMO_TIMELINE, seeds=seed.reshape(1, seed.shape[1], -1),
+                              fps=float(data.fps[walk[0]]), seed=0)  # fmt: skip
+    title = ["generated take: " + ", then ".join(f"{s['action']} {s['seconds']:g} s" for s in take[0].segments)]
+    return {
+        "timeline_gif": str(render_animation(take, out / "timeline.gif", fps=10, titles=title, progress=progress)),
+        "timeline_strip": str(pose_strip(take, out / "timeline-strip.png", poses=16, titles=title)),
+    }
+
+
+def measure_timeline(run: Path, data_path: Path, samples: int = SAMPLES_PER_ACTION) -> dict:
+    """``samples`` takes of MEASURED_TIMELINE from the run's stored seeds, measured as
+    ``benchmarks/bench_timeline.py`` measures them (evaluation/timeline.py): seams against the
+    held-out real frame steps, and each segment's recognition by the real-trained evaluator."""
+    from motionsynth.data.synthetic.library import cache_dir
+    from motionsynth.evaluation.timeline import measure_takes, real_steps
+
+    data = load_prepared(data_path)
+    synthesizer = Synthesizer.from_run(run)
+    prior = synthesizer.config.model.prior
+    train_index, test = data.select("train"), data.select("test")
+    labels = data.labels["action"]
+    evaluator = evaluator_for(
+        flat(data.windows[train_index, prior:]), labels[train_index],
+        flat(data.windows[test, prior:]), labels[test], EVALUATOR, cache_dir(),
+    )  # fmt: skip
+    takes = synthesizer.sample(timeline=MEASURED_TIMELINE, count=samples, seed=11)
+    measured = measure_takes(takes, real_steps(data, test), evaluator, data.windows.shape[1] - prior)
+    return {"timeline": MEASURED_TIMELINE, "transition": "reseed", **measured,
+            "goals": "jump_over_real_step <= 2 at every boundary; recognised >= 0.8 in every segment",
+            "meets_goals": all(b["jump_over_real_step"] <= 2 for b in measured["boundaries"])
+            and all(s["recognised"] >= 0.8 for s in measured["segments"])}  # fmt: skip
 
 
 def _test_seeds(data, action: str, count: int) -> np.ndarray:

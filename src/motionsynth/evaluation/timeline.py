@@ -1,0 +1,61 @@
+"""How well a timeline's takes join and read as their actions.
+
+Per boundary: the joints' mean jump across it over the larger of the real median frame steps of
+the two actions it joins, at the take's rate (a walking step is no jump when a walk ends). Per
+segment: the share of takes that a recognition evaluator trained on real windows recognises as
+the segment's action, judged on the clip frames it was trained on, at the action's own rate,
+starting one second into the segment.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from motionsynth.evaluation.metrics import frame_steps
+from motionsynth.evaluation.recogniser import Evaluator, flat
+from motionsynth.generation.timeline import at_times
+
+JUDGED_FROM_S = 1.0  # a segment is judged from one second in: its transition is behind it
+
+
+def measure_takes(takes: list, real_steps: dict[str, float], evaluator: Evaluator, frames: int) -> dict:
+    """``takes``: motions of one timeline (``sample(timeline=...)``); ``real_steps``: each
+    action's real median frame step (metres) at its own rate; ``frames``: the evaluator's clip
+    length. Returns {"boundaries": [...], "segments": [...]} (docs/generation.md)."""
+    positions = np.stack([t.positions for t in takes]).astype(np.float64)
+    fps, segments = takes[0].fps, takes[0].segments
+
+    def step(segment: dict) -> float:  # the action's real step at the take's rate
+        return real_steps[segment["action"]] * segment["fps"] / fps
+
+    boundaries = []
+    for before, segment in zip(segments, segments[1:]):
+        b = segment["start_frame"]
+        jump = float(np.linalg.norm(positions[:, b] - positions[:, b - 1], axis=-1).mean())
+        boundaries.append({"from": before["action"], "into": segment["action"], "frame": b,
+                           "jump_over_real_step": jump / max(step(before), step(segment)),
+                           "jump_over_real_step_of_new_action": jump / step(segment)})  # fmt: skip
+    judged = []
+    times = np.arange(positions.shape[1]) / fps
+    flat_positions = positions.reshape(len(positions), len(times), -1)
+    for segment in segments:
+        query = segment["start_s"] + JUDGED_FROM_S + np.arange(frames) / segment["fps"]
+        clip = at_times(times, flat_positions, query).reshape(len(positions), frames, *positions.shape[2:])
+        _, predicted = evaluator.features(flat(clip.astype(np.float32)))
+        wanted = evaluator.labels([segment["action"]] * len(clip))
+        named = dict(zip(*np.unique(np.asarray(evaluator.classes)[predicted], return_counts=True)))
+        judged.append({"action": segment["action"], "recognised": float(np.mean(predicted == wanted)),
+                       "recognised_as": {str(k): int(v) for k, v in named.items()},
+                       "seconds_judged": frames / segment["fps"],
+                       "seconds_available": segment["end_s"] - segment["start_s"] - JUDGED_FROM_S})  # fmt: skip
+    return {"takes": len(takes), "fps": fps, "boundaries": boundaries, "segments": judged}
+
+
+def real_steps(data, index: np.ndarray | None = None) -> dict[str, float]:
+    """Each action's real median frame step (metres, at its windows' rate) in prepared ``data``."""
+    index = np.arange(len(data.windows)) if index is None else index
+    actions = data.labels["action"][index]
+    return {
+        a: float(np.median(frame_steps(data.windows[index[actions == a]].astype(np.float64))))
+        for a in sorted(set(actions.tolist()))
+    }
