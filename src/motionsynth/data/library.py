@@ -160,7 +160,7 @@ def scan_motions(
     if is_synthetic_spec(text):
         from motionsynth.data.synthetic import load_synthetic_spec
 
-        motions = load_synthetic_spec(text[len(SYNTHETIC_PREFIX) :])
+        motions = load_synthetic_spec(text[len(SYNTHETIC_PREFIX) :], progress=progress)
     else:
         path = Path(path)
         if not path.exists():

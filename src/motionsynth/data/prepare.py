@@ -38,7 +38,15 @@ WINDOW_MODES = ("slide", "cycle", "normalise")
 
 @dataclass(frozen=True)
 class PrepareOptions:
-    """How motions become windows. Walking is cut into gait cycles, other actions into windows."""
+    """How motions become windows. Walking is cut into gait cycles, other actions into windows.
+
+    Example (short clips: 60-frame windows, every action time-normalised, one subject held out):
+        >>> import motionsynth
+        >>> options = motionsynth.PrepareOptions(window=60, normalise_actions=("*",), test_subjects=("muz",))
+        >>> data = motionsynth.prepare(motionsynth.load_many("synthetic:subjects=4,seed=0"), options, progress=False)
+        >>> data.windows.shape[1:], data.manifest["counts"]["test"]["subjects"]
+        ((60, 15, 3), 1)
+    """
 
     fps: float = 30.0
     window: int = 125
@@ -180,7 +188,15 @@ def recording_name(motion: Motion) -> str:
 def prepare(
     motions: list[Motion], options: PrepareOptions = PrepareOptions(), *, source: str = "", progress: bool = True
 ) -> PreparedData:
-    """Build a prepared data set in memory (see :func:`save_prepared` to write it)."""
+    """Build a prepared data set in memory (see :func:`save_prepared` to write it).
+
+    Example:
+        >>> import motionsynth
+        >>> motions = motionsynth.load_many("synthetic:subjects=4,seed=0")
+        >>> data = motionsynth.prepare(motions, motionsynth.PrepareOptions(test_fraction=0.25), progress=False)
+        >>> data.windows.shape[1:], sorted(set(data.split.tolist())), data.manifest["test_subjects"]
+        ((125, 15, 3), ['test', 'train'], ['net'])
+    """
     if not motions:
         raise DataError("no motions to prepare")
     skeleton = motions[0].skeleton
@@ -239,7 +255,17 @@ def _counts(pieces: list[Motion], split: np.ndarray) -> dict:
 
 
 def save_prepared(data: PreparedData, out: str | Path, *, overwrite: bool = False) -> Path:
-    """Write the folder atomically: it appears complete or not at all."""
+    """Write the folder atomically: it appears complete or not at all.
+
+    Example:
+        >>> import tempfile, motionsynth
+        >>> folder = tempfile.mkdtemp()
+        >>> motions = motionsynth.load_many("synthetic:subjects=4,seed=0")
+        >>> data = motionsynth.prepare(motions, motionsynth.PrepareOptions(test_fraction=0.25), progress=False)
+        >>> prepared = motionsynth.save_prepared(data, f"{folder}/prepared")
+        >>> sorted(p.name for p in prepared.iterdir())
+        ['manifest.json', 'normaliser.json', 'windows.npz']
+    """
     out = Path(out)
     with atomic_directory(out, overwrite=overwrite) as folder:
         np.savez(
@@ -258,7 +284,18 @@ def save_prepared(data: PreparedData, out: str | Path, *, overwrite: bool = Fals
 
 
 def load_prepared(path: str | Path) -> PreparedData:
-    """Read a folder written by :func:`save_prepared`."""
+    """Read a folder written by :func:`save_prepared`.
+
+    Example:
+        >>> import tempfile, motionsynth
+        >>> folder = tempfile.mkdtemp()
+        >>> motions = motionsynth.load_many("synthetic:subjects=4,seed=0")
+        >>> data = motionsynth.prepare(motions, motionsynth.PrepareOptions(test_fraction=0.25), progress=False)
+        >>> prepared = motionsynth.save_prepared(data, f"{folder}/prepared")
+        >>> again = motionsynth.load_prepared(prepared)
+        >>> bool((again.windows == data.windows).all()), again.manifest["labels"]["action"]
+        (True, ['knock', 'lift', 'throw', 'walk'])
+    """
     path = Path(path)
     needed = [path / n for n in ("manifest.json", "windows.npz", "normaliser.json")]
     missing = [p.name for p in needed if not p.is_file()]

@@ -17,7 +17,21 @@ from motionsynth.training.run import read_run
 
 
 class Synthesizer:
-    """A trained generator with its normaliser, control vocabulary and skeleton."""
+    """A trained generator with its normaliser, control vocabulary and skeleton.
+
+    Example:
+        >>> import tempfile, motionsynth
+        >>> folder = tempfile.mkdtemp()
+        >>> motions = motionsynth.load_many("synthetic:subjects=4,seed=0")
+        >>> data = motionsynth.prepare(motions, motionsynth.PrepareOptions(test_fraction=0.25), progress=False)
+        >>> prepared = motionsynth.save_prepared(data, f"{folder}/prepared")
+        >>> config = motionsynth.Config.from_toml("smoke", ["train.iterations=2"])  # tiny: seconds on a CPU
+        >>> run = motionsynth.train(config, prepared, f"{folder}/runs", progress=False)
+        >>> synthesizer = motionsynth.Synthesizer.from_run(run)
+        >>> walks = synthesizer.sample(action="walk", seconds=5, count=2, seed=0)
+        >>> len(walks), walks[0].labels, round(walks[0].duration, 1)
+        (2, {'action': 'walk'}, 5.0)
+    """
 
     def __init__(self, run: str | Path, device: str = "cpu", step: int | None = None, weights: str = "average") -> None:
         if weights not in ("average", "raw"):
@@ -208,10 +222,17 @@ class Synthesizer:
             their metadata; a timeline's motions carry ``metadata["timeline"]`` (each
             segment's labels, start and end frame and second) and the label ``timeline``.
 
-        Example::
-
-            from motionsynth.generation import Synthesizer
-            take = Synthesizer.from_run(run).sample(timeline="walk:4,knock:3,walk:4", count=2)
+        Example:
+            >>> import tempfile, motionsynth
+            >>> folder = tempfile.mkdtemp()
+            >>> motions = motionsynth.load_many("synthetic:subjects=4,seed=0")
+            >>> data = motionsynth.prepare(motions, motionsynth.PrepareOptions(test_fraction=0.25), progress=False)
+            >>> prepared = motionsynth.save_prepared(data, f"{folder}/prepared")
+            >>> config = motionsynth.Config.from_toml("smoke", ["train.iterations=2"])  # tiny: seconds on a CPU
+            >>> run = motionsynth.train(config, prepared, f"{folder}/runs", progress=False)
+            >>> takes = motionsynth.Synthesizer.from_run(run).sample(timeline="walk:2,knock:3", count=2)
+            >>> [(s["action"], s["start_s"] < s["end_s"]) for s in takes[0].segments]
+            [('walk', True), ('knock', True)]
         """
         if not (np.isfinite(temperature) and temperature >= 0):
             raise LabelError(f"temperature must be 0 or more, got {temperature}")

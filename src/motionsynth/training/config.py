@@ -121,6 +121,15 @@ class DataConfig:
 
 @dataclass(frozen=True)
 class Config:
+    """Everything a training run needs: model, loss, training and data settings.
+
+    Example:
+        >>> import motionsynth
+        >>> config = motionsynth.Config.from_toml("improved", ["train.iterations=100", "model.hidden=64"])
+        >>> config.model.kind, config.model.hidden, config.train.iterations
+        ('kinematic', 64, 100)
+    """
+
     name: str = "run"
     model: ModelConfig = field(default_factory=ModelConfig)
     loss: LossConfig = field(default_factory=LossConfig)

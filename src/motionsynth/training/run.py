@@ -196,7 +196,19 @@ def _context(config: Config, alone: bool) -> Context:
 def train(
     config: Config, data_path: str | Path, out_root: str | Path, *, progress: bool = True, alone: bool = False
 ) -> Path:
-    """Train from scratch into a new numbered run folder under ``out_root``; returns it."""
+    """Train from scratch into a new numbered run folder under ``out_root``; returns it.
+
+    Example:
+        >>> import tempfile, motionsynth
+        >>> folder = tempfile.mkdtemp()
+        >>> motions = motionsynth.load_many("synthetic:subjects=4,seed=0")
+        >>> data = motionsynth.prepare(motions, motionsynth.PrepareOptions(test_fraction=0.25), progress=False)
+        >>> prepared = motionsynth.save_prepared(data, f"{folder}/prepared")
+        >>> config = motionsynth.Config.from_toml("smoke", ["train.iterations=2"])  # tiny: seconds on a CPU
+        >>> run = motionsynth.train(config, prepared, f"{folder}/runs", progress=False)
+        >>> run.name, sorted(p.name for p in (run / "checkpoints").iterdir())
+        ('00000-smoke', ['checkpoint-2.pt'])
+    """
     context = _context(config, alone)
     if config.train.threads:
         torch.set_num_threads(config.train.threads)
@@ -212,7 +224,20 @@ def train(
 
 
 def resume(run: str | Path, *, iterations: int | None = None, progress: bool = True, alone: bool = False) -> Path:
-    """Continue a run from its latest checkpoint (optionally to a new iteration count)."""
+    """Continue a run from its latest checkpoint (optionally to a new iteration count).
+
+    Example:
+        >>> import tempfile, motionsynth
+        >>> folder = tempfile.mkdtemp()
+        >>> motions = motionsynth.load_many("synthetic:subjects=4,seed=0")
+        >>> data = motionsynth.prepare(motions, motionsynth.PrepareOptions(test_fraction=0.25), progress=False)
+        >>> prepared = motionsynth.save_prepared(data, f"{folder}/prepared")
+        >>> config = motionsynth.Config.from_toml("smoke", ["train.iterations=2"])  # tiny: seconds on a CPU
+        >>> run = motionsynth.train(config, prepared, f"{folder}/runs", progress=False)
+        >>> again = motionsynth.resume(run, iterations=4, progress=False)
+        >>> again == run, sorted(p.name for p in (run / "checkpoints").iterdir())[-1]
+        (True, 'checkpoint-4.pt')
+    """
     run = Path(run)
     if not (run / "config.json").is_file():
         raise MotionsynthError(f"{run} is not a run folder (no config.json)")

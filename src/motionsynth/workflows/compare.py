@@ -122,7 +122,14 @@ def compare(
     """Train, measure and rank the preset's models; returns scoreboard.json's content.
     ``pattern`` and ``read_options``: how ``data`` files are read (data/library.py::scan_motions);
     ``window_modes``, ``window`` (default 125) and ``pad``: how they become windows (as ``data
-    prepare``); ``seed_frames`` (default 25): the models' seed and chunk length."""
+    prepare``); ``seed_frames`` (default 25): the models' seed and chunk length.
+
+    Example (the smoke preset: tiny models, a minute on a CPU; "quick" is the real scoreboard):
+        >>> import tempfile, motionsynth
+        >>> board = motionsynth.compare(f"{tempfile.mkdtemp()}/board", preset="smoke", progress=False)
+        >>> list(board["models"]), sorted(board["models"]["improved"]["rollouts"])
+        (['paper', 'improved', 'lstm'], ['knock', 'lift', 'throw', 'walk'])
+    """
     table = presets()
     if preset not in table:
         raise ConfigError(f"unknown compare preset {preset!r}; valid: {', '.join(table)}")

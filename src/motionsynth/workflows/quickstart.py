@@ -122,7 +122,7 @@ def draw_timeline(synthesizer: Synthesizer, data, out: Path, progress: bool) -> 
     seed = synthesizer.normaliser.transform(data.windows[walk, : synthesizer.config.model.prior])
     take = synthesizer.sample(timeline=DEMO_TIMELINE, seeds=seed.reshape(1, seed.shape[1], -1),
                               fps=float(data.fps[walk[0]]), seed=0)  # fmt: skip
-    title = ["generated take: " + ", then ".join(f"{s['action']} {s['seconds']:g} s" for s in take[0].segments)]
+    title = [" \u2192 ".join(f"{s['action']} {s['seconds']:g} s" for s in take[0].segments)]  # walk 3 s → knock 4 s ...
     return {
         "timeline_gif": str(render_animation(take, out / "timeline.gif", fps=10, titles=title, progress=progress)),
         "timeline_strip": str(pose_strip(take, out / "timeline-strip.png", poses=16, titles=title)),

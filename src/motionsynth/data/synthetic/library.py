@@ -256,8 +256,8 @@ def load_synthetic(
     return motions
 
 
-def load_synthetic_spec(text: str) -> list[Motion]:
-    return load_synthetic(parse_spec(text))
+def load_synthetic_spec(text: str, progress: bool = True) -> list[Motion]:
+    return load_synthetic(parse_spec(text), progress=progress)
 
 
 def write_synthetic_tree(

@@ -57,7 +57,14 @@ def reproduce(
     read_options: dict | None = None,
     progress: bool = True,
 ) -> dict:
-    """Run (or continue) every stage into ``out``; returns results.json's content."""
+    """Run (or continue) every stage into ``out``; returns results.json's content.
+
+    Example (the smoke preset: minutes on a CPU; "fast" and "paper" are the real evaluation):
+        >>> import tempfile, motionsynth
+        >>> results = motionsynth.reproduce(f"{tempfile.mkdtemp()}/paper", preset="smoke", progress=False)
+        >>> results["classification"]["loso"]["classes"], sorted(results["models"])
+        (['knock', 'lift', 'throw', 'walk'], ['attention', 'lstm', 'no-attention'])
+    """
     if preset not in PRESETS:
         raise ConfigError(f"unknown preset {preset!r}; valid: {', '.join(PRESETS)}")
     if label not in ("action", "affect"):

@@ -25,7 +25,21 @@ def evaluate_run(
     own), or of a motion library folder prepared with 20 % of its subjects held out. The
     recognition evaluator is trained once on the train split and cached, so two calls on the
     same data measure with the same network. Data without both splits are refused: a
-    recogniser trained on the windows it evaluates would flatter every generator."""
+    recogniser trained on the windows it evaluates would flatter every generator.
+
+    Example:
+        >>> import tempfile, motionsynth
+        >>> folder = tempfile.mkdtemp()
+        >>> motions = motionsynth.load_many("synthetic:subjects=4,seed=0")
+        >>> data = motionsynth.prepare(motions, motionsynth.PrepareOptions(test_fraction=0.25), progress=False)
+        >>> prepared = motionsynth.save_prepared(data, f"{folder}/prepared")
+        >>> config = motionsynth.Config.from_toml("smoke", ["train.iterations=2"])  # tiny: seconds on a CPU
+        >>> run = motionsynth.train(config, prepared, f"{folder}/runs", progress=False)
+        >>> result = motionsynth.evaluate_run(run, repetitions=2, progress=False)
+        >>> standard = result["standard"]
+        >>> standard["fid_over_floor"] > 0, 0 <= standard["accuracy"]["mean"] <= 1
+        (True, True)
+    """
     from motionsynth.data.synthetic.library import cache_dir
 
     run = Path(run)
