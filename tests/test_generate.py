@@ -172,14 +172,15 @@ def test_a_timeline_is_one_continuous_take(runs, tmp_path, capsys):
     walking = synthesizer.sample(timeline="walk:5.5", count=2, seed=3)
     plain = synthesizer.sample(action="walk", seconds=5.5, count=2, seed=3)  # one segment is a plain rollout
     np.testing.assert_allclose(walking[0].positions, plain[0].positions, atol=1e-5)
-    cut = segments[1]["start_frame"]
+    # (the take's frames within one knock frame of the boundary are interpolated towards the knock)
+    cut = segments[1]["start_frame"] - int(np.ceil(fps / rates["knock"]))
     np.testing.assert_array_equal(walking[0].positions[:cut], takes[0].positions[:cut])
     assert not np.allclose(walking[0].positions[cut:], takes[0].positions[cut:])
     blended = synthesizer.sample(timeline="walk:2,knock:1.5,throw:2", count=2, seed=3, blend_chunks=1)
     assert blended[0].metadata["blend_chunks"] == 1 and not np.allclose(blended[0].positions, takes[0].positions)
     assert main(["generate", "--run", str(runs["attention"]), "--timeline", "walk:2,lift:2", "--count", "2",
                  "--out", str(tmp_path / "t.npz")]) == 0  # fmt: skip
-    assert "lift: 2.0" in capsys.readouterr().out
+    assert "lift: 2.1" in capsys.readouterr().out  # the first call after 2 s of walking
     back = motionsynth.load_many(tmp_path / "t.npz")
     assert [s["action"] for s in back[0].metadata["timeline"]] == ["walk", "lift"]
     # export, render and view show the segments
@@ -306,7 +307,8 @@ def test_a_reseed_transition_eases_into_a_seed_of_the_new_action_with_exact_bone
     synthesizer = Synthesizer.from_run(runs["attention"])
     reseeded = synthesizer.sample(timeline="walk:2,knock:2", count=2, seed=3)
     control = synthesizer.sample(timeline="walk:2,knock:2", count=2, seed=3, transition="control")
-    cut = reseeded[0].metadata["timeline"][1]["start_frame"]
+    segment = reseeded[0].metadata["timeline"][1]
+    cut = segment["start_frame"] - int(np.ceil(reseeded[0].fps / segment["fps"]))
     np.testing.assert_array_equal(reseeded[0].positions[:cut], control[0].positions[:cut])
     assert not np.allclose(reseeded[0].positions[cut:], control[0].positions[cut:])
     assert reseeded[0].metadata["transition"] == "reseed" and control[0].metadata["transition"] == "control"

@@ -1,7 +1,8 @@
 """How well a timeline's takes join and read as their actions.
 
-Per boundary: the joints' mean jump across it over the larger of the real median frame steps of
-the two actions it joins, at the take's rate (a walking step is no jump when a walk ends). Per
+Per boundary: the largest frame step (joints' mean displacement, averaged over the takes)
+within two frames of it, over the larger of the real median frame steps of the two actions it
+joins, at the take's rate (a walking step is no jump when a walk ends). Per
 segment: the share of takes that a recognition evaluator trained on real windows recognises as
 the segment's action, judged on the clip frames it was trained on, at the action's own rate,
 starting one second into the segment.
@@ -16,6 +17,7 @@ from motionsynth.evaluation.recogniser import Evaluator, flat
 from motionsynth.generation.timeline import at_times
 
 JUDGED_FROM_S = 1.0  # a segment is judged from one second in: its transition is behind it
+SEAM_FRAMES = 2  # the seam's jump: the largest frame step within this many frames of the boundary
 
 
 def measure_takes(takes: list, real_steps: dict[str, float], evaluator: Evaluator, frames: int) -> dict:
@@ -28,10 +30,11 @@ def measure_takes(takes: list, real_steps: dict[str, float], evaluator: Evaluato
     def step(segment: dict) -> float:  # the action's real step at the take's rate
         return real_steps[segment["action"]] * segment["fps"] / fps
 
+    steps = np.linalg.norm(np.diff(positions, axis=1), axis=-1).mean(axis=(0, 2))  # (T - 1,) over takes, joints
     boundaries = []
     for before, segment in zip(segments, segments[1:]):
-        b = segment["start_frame"]
-        jump = float(np.linalg.norm(positions[:, b] - positions[:, b - 1], axis=-1).mean())
+        b = segment["start_frame"]  # the take's frame at the segment's first new frame
+        jump = float(steps[max(b - SEAM_FRAMES, 0) : b + SEAM_FRAMES].max())  # the largest step across the seam
         boundaries.append({"from": before["action"], "into": segment["action"], "frame": b,
                            "jump_over_real_step": jump / max(step(before), step(segment)),
                            "jump_over_real_step_of_new_action": jump / step(segment)})  # fmt: skip

@@ -77,12 +77,15 @@ def transition_frames(history: np.ndarray, seeds: np.ndarray, skeleton: Skeleton
     ``seeds`` (B, P, J, 3), all in the body frame (pelvis over the origin, facing +X): frame k
     is the last pose blended with the seed's frame k by a smoothstep that reaches the seed at
     the last frame, every frame with the history's mean bone lengths (the seed retargeted, so
-    the body keeps its size and the bones stay exact)."""
-    lengths = bone_lengths(history.astype(np.float64), skeleton.bones).mean(axis=1)  # (B, S)
+    the body keeps its size and the bones stay exact). The last pose is held, not carried on
+    by its velocity: carrying a walk's velocity into the blend (kept 0.5 or 0.75 per frame)
+    left the generator walking on (docs/generation.md)."""
+    history = history.astype(np.float64)
+    lengths = bone_lengths(history, skeleton.bones).mean(axis=1)  # (B, S)
     seeds = set_bone_lengths(seeds, skeleton, lengths[:, None])
     t = (np.arange(seeds.shape[1]) + 1) / seeds.shape[1]
     w = (t * t * (3 - 2 * t))[None, :, None, None]
-    blended = (1 - w) * history[:, -1:].astype(np.float64) + w * seeds
+    blended = (1 - w) * history[:, -1:] + w * seeds
     return set_bone_lengths(blended, skeleton, lengths[:, None]).astype(np.float32)
 
 
@@ -111,7 +114,7 @@ def roll(call, seeds: np.ndarray, seed_fps: float, segments: list[Segment], cont
         raise LabelError(f"a timeline must last more than its seed ({times[-1]:.2f} s); got {ends[-1]:g} s")
     starts = []
     for i, (segment, rate) in enumerate(zip(segments, rates, strict=True)):
-        starts.append(float(times[-1]) if i else 0.0)
+        starts.append(float(times[-1]) + 1 / rate if i else 0.0)  # its first new frame
         calls = 0
         if i and reseed is not None:
             history = at_times(times, values, times[-1] - np.arange(prior - 1, -1, -1) / rate)
