@@ -29,9 +29,9 @@ body{margin:0;font:13px sans-serif;display:flex;height:100vh}
 #view{flex:1;width:100%;background:#fff;cursor:grab}
 label{display:block;margin:3px 0}
 .labels{color:#666;font-size:11px}
-#track{flex:1;position:relative;padding-bottom:14px}
+#track{flex:1;position:relative;padding-bottom:16px}
 #track input{width:100%;margin:0}
-.mark{position:absolute;top:0;height:30px;border-left:2px solid #d62728;font-size:10px;color:#d62728;padding-left:2px;white-space:nowrap;pointer-events:none}
+.mark{position:absolute;top:0;height:14px;border-left:2px solid #d62728;font-size:10px;line-height:10px;color:#d62728;padding:16px 0 0 2px;white-space:nowrap;pointer-events:none}
 </style></head><body>
 <div id="side"><b>Motions</b><div id="list"></div></div>
 <div id="main"><div id="bar">
