@@ -49,7 +49,8 @@ def main() -> None:
                                transition=args.transition)  # fmt: skip
     out = {"timeline": args.timeline, "transition": args.transition, "samples": args.samples,
            "evaluator_accuracy": evaluator.accuracy,
-           **measure_takes(takes, real_steps(data), evaluator, clips.shape[1])}  # fmt: skip
+           **measure_takes(takes, real_steps(data), evaluator, data.windows.shape[1], prior,
+                           tuple(data.manifest["options"]["cycle_actions"]))}  # fmt: skip
     print(json.dumps(out, indent=1))
     if args.picture:
         from motionsynth.viz.render import pose_strip

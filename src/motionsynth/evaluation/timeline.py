@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from motionsynth.core.errors import DataError
+from motionsynth.data.segment import gait_cycles
 from motionsynth.evaluation.metrics import frame_steps
 from motionsynth.evaluation.recogniser import Evaluator, flat
 from motionsynth.generation.timeline import at_times
@@ -20,10 +22,13 @@ JUDGED_FROM_S = 1.0  # a segment is judged from one second in: its transition is
 SEAM_FRAMES = 2  # the seam's jump: the largest frame step within this many frames of the boundary
 
 
-def measure_takes(takes: list, real_steps: dict[str, float], evaluator: Evaluator, frames: int) -> dict:
+def measure_takes(takes: list, real_steps: dict[str, float], evaluator: Evaluator, window: int, prior: int,
+                  cycles: tuple[str, ...] = ("walk",)) -> dict:  # fmt: skip
     """``takes``: motions of one timeline (``sample(timeline=...)``); ``real_steps``: each
-    action's real median frame step (metres) at its own rate; ``frames``: the evaluator's clip
-    length. Returns {"boundaries": [...], "segments": [...]} (docs/generation.md)."""
+    action's real median frame step (metres) at its own rate; ``window`` and ``prior``: the
+    prepared windows' length and the seed frames the evaluator's clips leave out; ``cycles``:
+    the actions cut into gait cycles ("*": all). Returns {"boundaries": [...], "segments":
+    [...]} (docs/generation.md)."""
     positions = np.stack([t.positions for t in takes]).astype(np.float64)
     fps, segments = takes[0].fps, takes[0].segments
 
@@ -39,19 +44,39 @@ def measure_takes(takes: list, real_steps: dict[str, float], evaluator: Evaluato
                            "jump_over_real_step": jump / max(step(before), step(segment)),
                            "jump_over_real_step_of_new_action": jump / step(segment)})  # fmt: skip
     judged = []
-    times = np.arange(positions.shape[1]) / fps
-    flat_positions = positions.reshape(len(positions), len(times), -1)
+    frames = window - prior
     for segment in segments:
-        query = segment["start_s"] + JUDGED_FROM_S + np.arange(frames) / segment["fps"]
-        clip = at_times(times, flat_positions, query).reshape(len(positions), frames, *positions.shape[2:])
-        _, predicted = evaluator.features(flat(clip.astype(np.float32)))
-        wanted = evaluator.labels([segment["action"]] * len(clip))
-        named = dict(zip(*np.unique(np.asarray(evaluator.classes)[predicted], return_counts=True)))
+        clips = [_clip(take, segment, window, prior, cyclic="*" in cycles or segment["action"] in cycles)
+                 for take in takes]  # fmt: skip
+        found = np.array([c is not None for c in clips])
+        wanted = evaluator.labels([segment["action"]])[0]
+        predicted = np.full(len(clips), -1)
+        if found.any():
+            _, predicted[found] = evaluator.features(flat(np.stack([c for c in clips if c is not None])))
+        named = dict(zip(*np.unique(np.asarray(evaluator.classes)[predicted[found]], return_counts=True)))
         judged.append({"action": segment["action"], "recognised": float(np.mean(predicted == wanted)),
                        "recognised_as": {str(k): int(v) for k, v in named.items()},
-                       "seconds_judged": frames / segment["fps"],
+                       "no_gait_cycle": int((~found).sum()), "seconds_judged": frames / segment["fps"],
                        "seconds_available": segment["end_s"] - segment["start_s"] - JUDGED_FROM_S})  # fmt: skip
     return {"takes": len(takes), "fps": fps, "boundaries": boundaries, "segments": judged}
+
+
+def _clip(take, segment: dict, window: int, prior: int, cyclic: bool) -> np.ndarray | None:
+    """(window - prior, J, 3) frames of ``take`` judged for ``segment`` (see the module's
+    docstring); None where a cyclic segment holds no whole gait cycle after its first second."""
+    times = np.arange(take.num_frames) / take.fps
+    flat_positions = take.positions.reshape(1, take.num_frames, -1).astype(np.float64)
+    start = segment["start_s"] + JUDGED_FROM_S
+    if not cyclic:
+        query = start + np.arange(window - prior) / segment["fps"]
+        return at_times(times, flat_positions, query).reshape(window - prior, *take.positions.shape[1:])
+    span = np.arange(start, segment["end_s"], 1 / segment["fps"])
+    part = take.with_positions(at_times(times, flat_positions, span).reshape(len(span), *take.positions.shape[1:]),
+                               fps=segment["fps"], metadata={})  # fmt: skip
+    try:
+        return gait_cycles(part, frames=window)[0].positions[prior:]
+    except (DataError, IndexError):
+        return None
 
 
 def real_steps(data, index: np.ndarray | None = None) -> dict[str, float]:

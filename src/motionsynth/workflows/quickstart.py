@@ -146,7 +146,8 @@ def measure_timeline(run: Path, data_path: Path, samples: int = SAMPLES_PER_ACTI
         flat(data.windows[test, prior:]), labels[test], EVALUATOR, cache_dir(),
     )  # fmt: skip
     takes = synthesizer.sample(timeline=MEASURED_TIMELINE, count=samples, seed=11)
-    measured = measure_takes(takes, real_steps(data, test), evaluator, data.windows.shape[1] - prior)
+    cycles = tuple(data.manifest["options"]["cycle_actions"])
+    measured = measure_takes(takes, real_steps(data, test), evaluator, data.windows.shape[1], prior, cycles)
     return {"timeline": MEASURED_TIMELINE, "transition": "reseed", **measured,
             "goals": "jump_over_real_step <= 2 at every boundary; recognised >= 0.8 in every segment",
             "meets_goals": all(b["jump_over_real_step"] <= 2 for b in measured["boundaries"])
