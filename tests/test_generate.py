@@ -233,6 +233,10 @@ def test_many_motions_are_written_in_shards_and_a_rerun_continues(runs, tmp_path
     assert "5 motions in 3 shards of up to 2" in printed and "shard 3/3: 1 motions" in printed
     first = motionsynth.load_many(out)
     assert len(first) == 5 and sorted(p.name for p in out.glob("part-*.npz")) == [f"part-0000{i}.npz" for i in range(3)]
+    assert not np.allclose(first[0].positions, first[2].positions)  # each shard draws with its own seed
+    batches = Synthesizer.from_run(runs["attention"]).sample_batches(5, 2, action="knock", seconds=2, skip={0, 2})
+    ((k, motions),) = list(batches)  # the Python API makes the same batches
+    assert k == 1 and all(np.array_equal(a.positions, b.positions) for a, b in zip(motions, first[2:4], strict=True))
     (out / "part-00001.npz").unlink()  # as if interrupted while writing shard 2: only complete shards remain
     assert main([*args, "--out", str(out)]) == 0
     assert "1 shards already there" not in (printed := capsys.readouterr().out) and "2 shards already there" in printed

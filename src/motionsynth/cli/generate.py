@@ -188,7 +188,7 @@ def _generate_shards(args: argparse.Namespace) -> int:
     if manifest.is_file() and json.loads(manifest.read_text()) != settings:
         raise MotionsynthError(f"{args.out} holds shards made with other settings; use another --out")
     shards = -(-args.count // args.shard_size)
-    probe = _shard(args, synthesizer, 0, min(2, args.count))  # also checks labels and length
+    probe = synthesizer.sample(count=min(2, args.count), seed=args.seed, **_options(args))  # checks labels, length
     per_motion = probe[0].positions.nbytes + probe[0].positions.shape[0] * probe[0].positions.shape[1]
     done = {p.name for p in args.out.glob("part-*.npz")} if args.out.is_dir() else set()
     left = (shards - len(done)) * min(args.count, args.shard_size) * per_motion
@@ -203,12 +203,11 @@ def _generate_shards(args: argparse.Namespace) -> int:
           f"(about {left / 1e6:.0f} MB to write; {len(done)} shards already there)", flush=True)  # fmt: skip
     started = time.time()
     made = 0
-    for number in range(shards):
-        name = f"part-{number:05d}.npz"
-        if name in done:
-            continue
-        size = min(args.shard_size, args.count - number * args.shard_size)
-        save(_shard(args, synthesizer, number, size), args.out / name)
+    skip = {int(name[5:10]) for name in done}
+    for number, motions in synthesizer.sample_batches(args.count, args.shard_size, seed=args.seed, skip=skip,
+                                                      **_options(args)):  # fmt: skip
+        size = len(motions)
+        save(motions, args.out / f"part-{number:05d}.npz")
         made += 1
         elapsed = time.time() - started
         remaining = elapsed / made * (shards - len(done) - made)
@@ -231,10 +230,8 @@ def _timeline(args) -> list | None:
     return parse_timeline(args.timeline)
 
 
-def _shard(args, synthesizer, number: int, size: int) -> list:
-    """Shard ``number``'s motions: its own seed (``--seed`` + shard number), so a continued run
-    makes the same shards as an uninterrupted one."""
-    return synthesizer.sample(action=args.action, affect=args.affect, seconds=args.seconds, count=size,
-                              seed=args.seed + number, keep_bones=args.keep_bones, timeline=_timeline(args),
-                              blend_chunks=args.blend_chunks, transition=args.transition,
-                              temperature=args.temperature)  # fmt: skip
+def _options(args) -> dict:
+    """The keywords of ``Synthesizer.sample`` that a sharded run's command line gives."""
+    return dict(action=args.action, affect=args.affect, seconds=args.seconds, keep_bones=args.keep_bones,
+                timeline=_timeline(args), blend_chunks=args.blend_chunks, transition=args.transition,
+                temperature=args.temperature)  # fmt: skip

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Container, Iterator, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -264,6 +264,33 @@ class Synthesizer:
             sequences, [dict(labels)] * len(seeds), [fps] * len(seeds), seed=seed, seed_frames=c.prior,
             keep_bones=keep_bones, temperature=temperature, weights=self.weights,
         )  # fmt: skip
+
+    def sample_batches(self, count: int, batch_size: int = 1000, *, seed: int = 0, skip: Container[int] = (),
+                       **options) -> Iterator[tuple[int, list]]:  # fmt: skip
+        """``count`` motions in batches of at most ``batch_size``, so memory holds one batch:
+        yields (k, motions) for batch k = 0, 1, ..., drawn with seed ``seed + k``, exactly as
+        ``motionsynth generate --count N --shard-size B`` makes its shard k; batches in
+        ``skip`` are left out (a stopped loop continues with the ones it has). ``options``: those
+        of :meth:`sample` (action, seconds, timeline, ...).
+
+        Example:
+            >>> import tempfile, motionsynth
+            >>> folder = tempfile.mkdtemp()
+            >>> data = motionsynth.prepare(motionsynth.load_many("synthetic:subjects=4,seed=0"),
+            ...                            motionsynth.PrepareOptions(test_fraction=0.25), progress=False)
+            >>> config = motionsynth.Config.from_toml("smoke", ["train.iterations=2"])
+            >>> run = motionsynth.train(config, motionsynth.save_prepared(data, f"{folder}/p"), folder, progress=False)
+            >>> synthesizer = motionsynth.Synthesizer.from_run(run)
+            >>> for k, walks in synthesizer.sample_batches(5, batch_size=2, action="walk", seconds=2):
+            ...     motionsynth.save(walks, f"{folder}/walks-{k}.npz")
+            >>> [len(motionsynth.load_many(f"{folder}/walks-{k}.npz")) for k in range(3)]
+            [2, 2, 1]
+        """
+        if batch_size < 1 or count < 1:
+            raise LabelError(f"count and batch_size must be at least 1, got {count} and {batch_size}")
+        for k in range(-(-count // batch_size)):
+            if k not in skip:
+                yield k, self.sample(count=min(batch_size, count - k * batch_size), seed=seed + k, **options)
 
     def _sample_timeline(self, timeline, count, seed, seeds, fps, keep_bones, blend_chunks, transition,
                          temperature) -> list:  # fmt: skip
