@@ -2,7 +2,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import motionsynth
@@ -139,6 +139,7 @@ def test_fuzz_random_bytes_raise_only_format_errors(data):
 
 @settings(max_examples=300, deadline=None)
 @given(st.lists(st.tuples(st.integers(0, len(VALID) - 1), st.binary(min_size=0, max_size=3)), min_size=1, max_size=6))
+@example(edits=[(1206, b"E")])  # once made a coordinate of 1e45 inches: infinite as float32
 def test_fuzz_mutated_files_raise_only_format_errors(edits):
     data = bytearray(VALID)
     for position, replacement in edits:

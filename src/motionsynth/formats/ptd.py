@@ -27,6 +27,7 @@ from motionsynth.core.skeleton import BML15
 
 INCH = 0.0254  # metres per inch
 PTD_FPS = 60.0
+MAX_INCHES = 1e6  # a coordinate beyond this (25 km) is a broken number, e.g. 3E45, not a marker
 VALUES_PER_FRAME = BML15.num_joints * 3
 
 ACTION_CODES = {"walk": "walk", "knock": "knock", "lift": "lift", "throw": "throw"}
@@ -185,6 +186,11 @@ def read_ptd(path: str | Path, fps: float | None = None) -> Motion:
 def ptd_motion(data: bytes, path: str | Path) -> Motion:
     """The Motion held by PTD bytes; ``path`` names it in errors and gives its labels."""
     inches = parse_ptd(data, path).reshape(-1, BML15.num_joints, 3)
+    beyond = np.abs(inches) > MAX_INCHES
+    if beyond.any():
+        frame = int(np.flatnonzero(beyond.any(axis=(1, 2)))[0])
+        value = float(inches[frame][beyond[frame]][0])
+        raise MotionFormatError(path, f"coordinate {value:g} is beyond {MAX_INCHES:g} inches (25 km)", line=frame + 2)
     gaps = missing_markers(inches)
     if gaps.all(axis=0).any():
         joint = BML15.joint_names[int(np.flatnonzero(gaps.all(axis=0))[0])]
