@@ -118,8 +118,9 @@ def roll(call, seeds: np.ndarray, seed_fps: float, segments: list[Segment], cont
         calls = 0
         if i and reseed is not None:
             history = at_times(times, values, times[-1] - np.arange(prior - 1, -1, -1) / rate)
-            times = np.concatenate([times, times[-1] + (np.arange(prior) + 1) / rate])
-            values = np.concatenate([values, reseed(i, history.astype(np.float32))], axis=1)
+            eased = reseed(i, history.astype(np.float32))
+            times = np.concatenate([times, times[-1] + (np.arange(eased.shape[1]) + 1) / rate])
+            values = np.concatenate([values, eased], axis=1)
         while times[-1] < ends[i] - 1e-9:
             history = at_times(times, values, times[-1] - np.arange(prior - 1, -1, -1) / rate)
             w = (calls + 1) / (blend_chunks + 1) if i and calls < blend_chunks else 1.0
