@@ -1,3 +1,4 @@
+import os
 import warnings
 
 import numpy as np
@@ -224,3 +225,19 @@ def test_spec_spelling_and_errors(tmp_path, monkeypatch):
     assert len(list(tmp_path.glob("synthetic-*.npz"))) == 1
     again = motionsynth.load_many("synthetic:subjects=1,repetitions=1,walks=1,walk_seconds=6")
     np.testing.assert_array_equal(first[3].positions, again[3].positions)
+
+
+def test_a_script_without_a_main_guard_can_build_the_library(tmp_path):
+    """A plain script (no ``if __name__ == "__main__":``) that builds an uncached library: the
+    worker processes must not re-run it (spawn would, and fail)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = tmp_path / "plain.py"
+    script.write_text('import motionsynth\nprint(len(motionsynth.load_many("synthetic:subjects=2,seed=321")))\n')
+    env = {**os.environ, "MOTIONSYNTH_CACHE": str(tmp_path / "cache"),
+           "PYTHONPATH": str(Path(__file__).resolve().parents[1] / "src")}  # fmt: skip
+    result = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=env, timeout=300)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert result.stdout.strip() == "256"

@@ -14,6 +14,7 @@ import hashlib
 import json
 import multiprocessing
 import os
+import sys
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, fields
@@ -207,6 +208,14 @@ def _write_subject(spec: SyntheticSpec, subject: int, folder: Path) -> int:
     return count
 
 
+def _start_method() -> str:
+    """fork where it is safe, else spawn. Spawn re-runs the caller's script in every worker, so a
+    script without ``if __name__ == "__main__":`` fails; fork cannot once torch has started its
+    thread pools (a forked child can deadlock on them), so it is used only while torch is not
+    imported (a script that reads the library first, as the examples do)."""
+    return "fork" if "fork" in multiprocessing.get_all_start_methods() and "torch" not in sys.modules else "spawn"
+
+
 def _per_subject(work, spec: SyntheticSpec, extra: tuple, progress: bool, workers: int | None) -> Iterator:
     """Run ``work(spec, subject, *extra)`` for every subject, in order, on up to ``workers``
     processes (default: the machine's cores); a progress bar counts subjects."""
@@ -218,8 +227,7 @@ def _per_subject(work, spec: SyntheticSpec, extra: tuple, progress: bool, worker
                 yield work(spec, subject, *extra)
                 bar.update()
             return
-        # spawn, not fork: the parent may hold torch's thread pools, which fork can deadlock
-        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(_start_method())) as pool:
             futures = [pool.submit(work, spec, subject, *extra) for subject in range(spec.subjects)]
             for future in futures:
                 yield future.result()
