@@ -22,7 +22,7 @@ import motionsynth
 from motionsynth.data.prepare import load_prepared
 from motionsynth.data.preprocess import canonicalise, resample
 from motionsynth.data.synthetic.library import cache_dir
-from motionsynth.evaluation.recogniser import evaluator_for, flat
+from motionsynth.evaluation.recogniser import evaluator_of, flat
 from motionsynth.workflows.quickstart import EVALUATOR
 
 
@@ -34,8 +34,7 @@ def main() -> None:
     args = parser.parse_args()
     data = load_prepared(args.prepared)
     train, test, labels, prior = data.select("train"), data.select("test"), data.labels["action"], args.prior
-    evaluator = evaluator_for(flat(data.windows[train, prior:]), labels[train], flat(data.windows[test, prior:]),
-                              labels[test], EVALUATOR, cache_dir())  # fmt: skip
+    evaluator = evaluator_of(data, train, test, "action", prior, EVALUATOR, cache_dir())
     walking = evaluator.classes.index("walk")
     cycles = test[labels[test] == "walk"]
     _, predicted = evaluator.features(flat(data.windows[cycles, prior:]))

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from motionsynth.data.prepare import load_prepared
 from motionsynth.data.synthetic.library import cache_dir
-from motionsynth.evaluation.recogniser import evaluator_for, flat
+from motionsynth.evaluation.recogniser import evaluator_of
 from motionsynth.evaluation.timeline import measure_takes, real_steps
 from motionsynth.generation import Synthesizer
 from motionsynth.workflows.compare import presets
@@ -40,11 +40,8 @@ def main() -> None:
     data = load_prepared(args.prepared)
     prior = synthesizer.config.model.prior
     train, test = data.select("train"), data.select("test")
-    clips = flat(data.windows[:, prior:])
-    labels = data.labels["action"]
     print("recognition evaluator (trained once on the real training windows, cached) ...", flush=True)
-    evaluator = evaluator_for(clips[train], labels[train], clips[test], labels[test], presets()["quick"].classifier,
-                              cache_dir())  # fmt: skip
+    evaluator = evaluator_of(data, train, test, "action", prior, presets()["quick"].classifier, cache_dir())
     takes = synthesizer.sample(timeline=args.timeline, count=args.samples, seed=11, blend_chunks=args.blend_chunks,
                                transition=args.transition)  # fmt: skip
     out = {"timeline": args.timeline, "transition": args.transition, "samples": args.samples,

@@ -98,3 +98,13 @@ def evaluator_for(
     cache.mkdir(parents=True, exist_ok=True)
     write_bytes_atomic(path, buffer.getvalue())
     return evaluator
+
+
+def evaluator_of(data, train: np.ndarray, test: np.ndarray, label: str, prior: int, config: ClassifierConfig,
+                 cache: Path) -> Evaluator:  # fmt: skip
+    """The evaluator of a prepared data set's real windows' continuations (frames ``prior``
+    on, labelled by ``label``): trained once on windows ``train``, its accuracy stated on
+    ``test``, cached by data hash (:func:`evaluator_for`)."""
+    clips = flat(data.windows[:, prior:])
+    labels = data.labels[label]
+    return evaluator_for(clips[train], labels[train], clips[test], labels[test], config, cache)

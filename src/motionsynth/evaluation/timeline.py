@@ -2,10 +2,16 @@
 
 Per boundary: the largest frame step (joints' mean displacement, averaged over the takes)
 within two frames of it, over the larger of the real median frame steps of the two actions it
-joins, at the take's rate (a walking step is no jump when a walk ends). Per
-segment: the share of takes that a recognition evaluator trained on real windows recognises as
-the segment's action, judged on the clip frames it was trained on, at the action's own rate,
-starting one second into the segment.
+joins, at the take's rate (a walking step is no jump when a walk ends).
+
+Per segment: the share of takes that a recognition evaluator trained on real windows recognises
+as the segment's action, from one second into the segment, at the action's own rate, on a clip
+cut as the real windows it learned from were cut: for actions cut into gait cycles (walking),
+the first whole gait cycle (heel strike to heel strike, time-normalised to the window, the seed
+frames left out, as ``data prepare`` cuts real walks); for the others, the next frames. The
+evaluator never saw walking that starts mid-stride: on the quickstart's held-out real walks it
+recognises 100 % of cycle-cut clips and 56 % of clips started at a random moment
+(``benchmarks/bench_evaluator_phase.py``).
 """
 
 from __future__ import annotations

@@ -39,7 +39,7 @@ from motionsynth.data.prepare import (
 from motionsynth.evaluation import quality
 from motionsynth.evaluation.classify import ClassifierConfig, Pool, Task, train_batched
 from motionsynth.evaluation.metrics import frame_steps
-from motionsynth.evaluation.recogniser import Evaluator, evaluator_for, flat, recall_per_class
+from motionsynth.evaluation.recogniser import Evaluator, evaluator_of, flat, recall_per_class
 from motionsynth.generation import Synthesizer
 from motionsynth.training.checkpoint import checkpoints, load_checkpoint
 from motionsynth.training.config import Config, framing
@@ -174,11 +174,7 @@ def compare(
     from motionsynth.data.synthetic.library import cache_dir
 
     prior = configs[chosen[0]].model.prior
-    labels = prepared.labels["action"]
-    evaluator = evaluator_for(
-        flat(prepared.windows[train_index, prior:]), labels[train_index],
-        flat(prepared.windows[test, prior:]), labels[test], p.classifier, cache_dir(),
-    )  # fmt: skip
+    evaluator = evaluator_of(prepared, train_index, test, "action", prior, p.classifier, cache_dir())
     stages.say(f"      evaluator accuracy on held-out real clips: {evaluator.accuracy:.3f}")
     real = real_reference(prepared, test, prior)
     scores = {}
@@ -260,7 +256,11 @@ def _prepare_options(p: ComparePreset, data, window_modes, window: int | None, p
         window = have
     modes = parse_window_modes(window_modes)
     return PrepareOptions(
-        test_fraction=p.test_fraction, seed=0, window=window or PrepareOptions.window, pad=pad, **modes
+        test_fraction=p.test_fraction,
+        seed=0,
+        window=window or PrepareOptions.window,
+        pad=pad,
+        **modes,
     )
 
 

@@ -20,7 +20,7 @@ from motionsynth.data.prepare import PrepareOptions, load_prepared, prepare, sav
 from motionsynth.data.synthetic import SyntheticSpec, load_synthetic
 from motionsynth.evaluation import metrics
 from motionsynth.evaluation.classify import ClassifierConfig
-from motionsynth.evaluation.recogniser import evaluator_for, flat
+from motionsynth.evaluation.recogniser import evaluator_of, flat
 from motionsynth.formats.npz import write_npz
 from motionsynth.generation import Synthesizer
 from motionsynth.training.config import Config
@@ -140,11 +140,7 @@ def measure_timeline(run: Path, data_path: Path, samples: int = SAMPLES_PER_ACTI
     synthesizer = Synthesizer.from_run(run)
     prior = synthesizer.config.model.prior
     train_index, test = data.select("train"), data.select("test")
-    labels = data.labels["action"]
-    evaluator = evaluator_for(
-        flat(data.windows[train_index, prior:]), labels[train_index],
-        flat(data.windows[test, prior:]), labels[test], EVALUATOR, cache_dir(),
-    )  # fmt: skip
+    evaluator = evaluator_of(data, train_index, test, "action", prior, EVALUATOR, cache_dir())
     takes = synthesizer.sample(timeline=MEASURED_TIMELINE, count=samples, seed=11)
     cycles = tuple(data.manifest["options"]["cycle_actions"])
     measured = measure_takes(takes, real_steps(data, test), evaluator, data.windows.shape[1], prior, cycles)
@@ -173,10 +169,7 @@ def check_samples(run: Path, data_path: Path, samples_path: Path, step: int | No
     prior_frames = synthesizer.config.model.prior
     test, train_index = data.select("test"), data.select("train")
     labels = data.labels["action"]
-    evaluator = evaluator_for(
-        flat(data.windows[train_index, prior_frames:]), labels[train_index],
-        flat(data.windows[test, prior_frames:]), labels[test], EVALUATOR, cache_dir(),
-    )  # fmt: skip
+    evaluator = evaluator_of(data, train_index, test, "action", prior_frames, EVALUATOR, cache_dir())
     real = real_reference(data, test, prior_frames)
     motions, per_action, rollouts = [], {}, {}
     for action in spec.vocab["action"]:

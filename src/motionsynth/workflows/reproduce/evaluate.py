@@ -6,9 +6,10 @@ from pathlib import Path
 
 from motionsynth.core.errors import DataError
 from motionsynth.data.prepare import PrepareOptions, load_prepared, prepare
+from motionsynth.evaluation.recogniser import evaluator_of
 from motionsynth.generation import Synthesizer
 from motionsynth.training.run import prepared_path
-from motionsynth.workflows.reproduce.metrics import evaluate_generator, evaluator_of
+from motionsynth.workflows.reproduce.metrics import evaluate_generator
 from motionsynth.workflows.reproduce.presets import PRESETS
 
 

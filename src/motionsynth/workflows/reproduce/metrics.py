@@ -7,30 +7,18 @@ Curves and horizons are in seconds, per action: gait cycles are stretched to 125
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
 from motionsynth.core.atomic import write_bytes_atomic
 from motionsynth.data.prepare import PreparedData
 from motionsynth.evaluation import metrics, quality
-from motionsynth.evaluation.classify import ClassifierConfig
-from motionsynth.evaluation.recogniser import Evaluator, evaluator_for, flat
+from motionsynth.evaluation.recogniser import Evaluator, evaluator_of, flat
 from motionsynth.generation import Synthesizer, generate_for_windows
 from motionsynth.training.checkpoint import checkpoints
 from motionsynth.workflows.reproduce.context import Context, file_stamp, read_if_fresh, stamped, value_stamp
 
 ANGLE_SECONDS = 70 / 30  # the paper's Fig. 6 horizon: 70 frames at 30 fps
 HORIZONS_S = (0.4, 0.8, 1.6, 3.2)
-
-
-def evaluator_of(data: PreparedData, train: np.ndarray, test: np.ndarray, label: str, prior: int,
-                 config: ClassifierConfig, cache: Path) -> Evaluator:  # fmt: skip
-    """The recognition evaluator of these real windows' continuations (frames P on): trained
-    once on ``train``, its accuracy stated on ``test``, cached by data hash."""
-    clips = flat(data.windows[:, prior:])
-    labels = data.labels[label]
-    return evaluator_for(clips[train], labels[train], clips[test], labels[test], config, cache)
 
 
 def evaluate_generator(
