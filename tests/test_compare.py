@@ -85,6 +85,12 @@ def test_bad_input_is_one_line(tmp_path):
     assert not (tmp_path / "w").exists()  # unreadable data leave nothing behind
     result = cli("compare", "--preset", "smoke", "--out", str(tmp_path / "v"), "--set", "improved=3")
     assert result.returncode == 2 and "MODEL:key=value" in result.stderr and "Traceback" not in result.stderr
+    result = cli("compare", "--preset", "smoke", "--out", str(tmp_path / "s"), "--seed-frames", "0")
+    assert (
+        result.returncode == 2
+        and "--window 125 with --seed-frames 0" in result.stderr
+        and not (tmp_path / "s").exists()
+    )
     result = cli("compare", "--preset", "huge", "--out", str(tmp_path / "z"))
     assert result.returncode == 2 and "smoke" in result.stderr
 

@@ -188,3 +188,13 @@ def test_a_clip_shorter_than_a_window_is_left_out_or_held_to_fill_one():
     np.testing.assert_array_equal(held.positions[40:], np.repeat(clip.positions[-1:], 10, axis=0))
     with pytest.raises(DataError, match="4 needed to pad"):
         windows(clip.with_positions(clip.positions[:3]), length=50, pad="hold")
+
+
+@pytest.mark.parametrize("flag, value", [("--window", "0"), ("--window", "-5"), ("--stride", "0")])
+def test_a_window_that_cannot_be_is_one_line_and_nothing_is_written(tmp_path, capsys, flag, value):
+    from motionsynth.cli.main import main
+
+    write_tree(tmp_path / "lib")
+    assert main(["data", "prepare", str(tmp_path / "lib"), "--out", str(tmp_path / "p"), f"{flag}={value}"]) == 2
+    assert f"got window {value if flag == '--window' else 125}" in capsys.readouterr().err
+    assert not (tmp_path / "p").exists()

@@ -147,7 +147,7 @@ def run_prepare(args: argparse.Namespace) -> int:
 
     options = PrepareOptions(
         fps=args.fps,
-        window=args.window or PrepareOptions.window,
+        window=PrepareOptions.window if args.window is None else args.window,
         stride=args.stride,
         pad=args.pad,
         **parse_window_modes(args.window_mode),

@@ -62,6 +62,11 @@ class PrepareOptions:
     seed: int = 0
     mirror: bool = False
 
+    def __post_init__(self) -> None:
+        if not (self.window >= 2 and self.stride >= 1 and self.fps > 0):
+            raise DataError(f"a window needs at least 2 frames, a stride at least 1 and a positive frame rate; "
+                            f"got window {self.window}, stride {self.stride}, fps {self.fps:g}")  # fmt: skip
+
 
 @dataclass
 class PreparedData:

@@ -142,7 +142,7 @@ def compare(
     if data is not None and not Path(data).exists():
         raise DataError(f"--data {data} does not exist (expected a prepared folder, a motion library folder or file)")
     options = _prepare_options(p, data, window_modes, window, pad)
-    framed = framing(options.window, seed_frames or 25)
+    framed = framing(options.window, 25 if seed_frames is None else seed_frames)
     configs = {
         m: Config.from_toml(p.models[m][0], [*p.models[m][1], *framed, *_budget(p), *extra.get(m, [])]) for m in chosen
     }
@@ -258,7 +258,7 @@ def _prepare_options(p: ComparePreset, data, window_modes, window: int | None, p
     return PrepareOptions(
         test_fraction=p.test_fraction,
         seed=0,
-        window=window or PrepareOptions.window,
+        window=PrepareOptions.window if window is None else window,
         pad=pad,
         **modes,
     )
