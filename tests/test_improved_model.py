@@ -70,6 +70,32 @@ def test_kinematic_generator_root_moves_in_normalised_units_and_output_is_finite
         KinematicGenerator(ModelConfig(kind="kinematic", channels=30))
 
 
+def test_detail_head_keeps_bones_exact_changes_with_its_noise_and_stays_bounded():
+    torch.manual_seed(2)
+    config = ModelConfig(kind="kinematic", hidden=16, latent=16, noise=4, smoothing=2.0, detail=3, detail_bound=0.02)
+    assert config.noise_inputs == 4 + 3 * 25
+    assert ModelConfig(kind="lstm", noise=4, detail=3).noise_inputs == 0
+    g = KinematicGenerator(config)
+    g.set_normaliser(torch.zeros(45), torch.ones(45))
+    with torch.no_grad():  # saturate the detail head: every change at its bound
+        g.detail_out[-2].weight.normal_(0, 50.0)
+    seed = torch.randn(2, 25, 45) * 0.2
+    code = torch.randn(2, 4)
+    outputs = [g(seed, torch.eye(4)[:2], torch.cat([code, torch.randn(2, 75)], 1)) for _ in range(2)]
+    metres = [o.detach().view(2, 25, 15, 3).double().numpy() for o in outputs]
+    reference = bone_lengths(seed.view(2, 25, 15, 3).double().numpy(), BML15.bones).mean(axis=1)
+    for m in metres:
+        assert np.abs(bone_lengths(m, BML15.bones) / reference[:, None] - 1).max() < 1e-4
+    pelvis = BML15.index("pelvis")
+    units = [g.bone_vectors(torch.as_tensor(m)) for m in metres]
+    units = [(u / u.norm(dim=-1, keepdim=True)).numpy() for u in units]
+    turn = np.linalg.norm(units[0] - units[1], axis=-1).max()  # each sample within the bound of the same mean
+    assert 0.02 < turn < 1.05 * 2 * np.sqrt(3) * 0.02  # fresh per-frame noise turns bones, within the bound
+    assert np.abs(metres[0][:, :, pelvis] - metres[1][:, :, pelvis]).max() > 1e-4  # and moves the root
+    with pytest.raises(ValueError, match="noise"):
+        g(seed, torch.eye(4)[:2], torch.randn(2, 4))  # the per-frame noise is part of the input
+
+
 def test_sequence_critic_scores_any_length_per_sample():
     critic = SequenceCritic(ModelConfig(critic_hidden=8))
     control = torch.eye(4)[[0, 1, 2]]

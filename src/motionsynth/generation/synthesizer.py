@@ -85,7 +85,7 @@ class Synthesizer:
         ``keep_bones``: after each generator call, rescale every bone to its mean length in the
         seed (directions kept) before the frames are kept and fed back, so bone-length errors
         cannot compound over long horizons. Off, the network's own output is returned."""
-        noise_size = self.config.model.noise if self.config.model.kind != "lstm" else 0
+        noise_size = self.config.model.noise_inputs
         generator = torch.Generator().manual_seed(seed)
         prior_t = torch.as_tensor(prior, dtype=torch.float32, device=self.device)
         control_t = torch.as_tensor(control, dtype=torch.float32, device=self.device)
@@ -306,7 +306,7 @@ class Synthesizer:
         if seeds is None:
             seeds, fps = self.default_seeds(labels[0], count, np.random.default_rng(seed))
         c = self.config.model
-        noise_size = c.noise if c.kind != "lstm" else 0
+        noise_size = c.noise_inputs
         generator = torch.Generator().manual_seed(seed)
         correct = self._bone_keeper(seeds) if keep_bones else None
 

@@ -40,13 +40,28 @@ class ModelConfig:
     skeleton: str = "bml15"  # the kinematic generator's tree (core.skeleton.SKELETONS)
     kinematic_output: str = "offset"  # kinematic generator: "offset" from the last pose or "velocity" changes
     smoothing: float = 0.0  # kinematic generator: Gaussian sigma (frames) over its raw outputs; 0 = off
+    detail: int = 0  # kinematic generator: per-frame noise channels of an unsmoothed, bounded detail head; 0 = off
+    detail_bound: float = 0.02  # kinematic generator: the detail head's largest change of a unit bone direction
+
+    @property
+    def noise_inputs(self) -> int:
+        """Size of the noise vector one generator call takes: the bottleneck's ``noise`` plus,
+        for the kinematic generator's detail head, ``detail`` channels for every future frame."""
+        if self.kind == "lstm":
+            return 0
+        return self.noise + (self.detail * self.future if self.kind == "kinematic" else 0)
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise ConfigError(f"model.kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, int) and not isinstance(value, bool) and f.name != "noise" and value < 1:
+            if (
+                isinstance(value, int)
+                and not isinstance(value, bool)
+                and f.name not in ("noise", "detail")
+                and value < 1
+            ):
                 raise ConfigError(f"model.{f.name} must be at least 1, got {value}")
         if self.skeleton not in SKELETONS:
             raise ConfigError(f"model.skeleton must be one of {', '.join(SKELETONS)}, got {self.skeleton!r}")
@@ -54,6 +69,10 @@ class ModelConfig:
             raise ConfigError(f"model.kinematic_output must be 'offset' or 'velocity', got {self.kinematic_output!r}")
         if not 0.0 <= self.smoothing <= 10.0:
             raise ConfigError(f"model.smoothing must be between 0 and 10 frames, got {self.smoothing}")
+        if self.detail < 0:
+            raise ConfigError(f"model.detail must not be negative, got {self.detail}")
+        if not 0.0 < self.detail_bound <= 0.5:
+            raise ConfigError(f"model.detail_bound must be in (0, 0.5], got {self.detail_bound}")
         if self.noise < 0:
             raise ConfigError(f"model.noise must not be negative, got {self.noise}")
         if self.prior < 4:

@@ -52,7 +52,11 @@ class KinematicGenerator(AttentionGenerator):
     (the pelvis) in normalised units. With ``kinematic_output="velocity"`` the outputs are
     instead changes to the seed's last frame-to-frame velocity, summed over the frames, so
     motion continues smoothly through the seam; ``smoothing`` (frames) low-passes the outputs
-    with a fixed Gaussian. Positions follow by forward kinematics with each
+    with a fixed Gaussian. ``detail`` adds a second head after the low-pass: from the decoder's
+    features and ``detail`` channels of fresh noise per frame, a change of each bone direction
+    of at most ``detail_bound`` (and of the root, times the mean bone length), so the fine,
+    frame-to-frame texture of recorded markers can be learned without the smooth motion
+    jittering. Positions follow by forward kinematics with each
     sample's mean bone lengths over its seed, so every generated bone keeps its seed length
     exactly. ``set_normaliser`` must be called before training (the trainer does it).
     """
@@ -72,6 +76,13 @@ class KinematicGenerator(AttentionGenerator):
         with torch.no_grad():  # start close to holding the last seed pose
             self.decoder_out[-1].weight.mul_(0.01)
             self.decoder_out[-1].bias.zero_()
+        if config.detail:  # unsmoothed, bounded detail from per-frame noise (the marker-level texture)
+            self.detail_out = nn.Sequential(
+                conv_block(h + config.detail, h), nn.Conv1d(h, 3 * len(self.bones) + 3, 3, padding=1), nn.Tanh()
+            )
+            with torch.no_grad():
+                self.detail_out[-2].weight.mul_(0.01)
+                self.detail_out[-2].bias.zero_()
         if config.smoothing > 0:  # a fixed Gaussian over time on the raw outputs (not learned)
             half = int(3 * config.smoothing + 0.5)
             t = torch.arange(-half, half + 1, dtype=torch.float32)
@@ -99,10 +110,15 @@ class KinematicGenerator(AttentionGenerator):
     def forward(self, prior: torch.Tensor, control: torch.Tensor, noise: torch.Tensor | None = None) -> torch.Tensor:
         c = self.config
         code = self.encode(prior, control)
+        if c.noise_inputs:
+            noise = (
+                torch.zeros(len(prior), c.noise_inputs, device=prior.device, dtype=prior.dtype)
+                if noise is None
+                else noise
+            )
+            check_shape("noise", noise, (prior.shape[0], c.noise_inputs))
         if c.noise:
-            noise = torch.zeros(len(prior), c.noise, device=prior.device, dtype=prior.dtype) if noise is None else noise
-            check_shape("noise", noise, (prior.shape[0], c.noise))
-            code = torch.cat([code, noise], dim=-1)
+            code = torch.cat([code, noise[:, : c.noise]], dim=-1)
         features = self.attention(self.decoder_in(self.expand(code).view(-1, c.hidden, c.future)))
         raw = self.decoder_out(features)  # (B, 3S + 3, F)
         if self.smoothing is not None:
@@ -120,6 +136,11 @@ class KinematicGenerator(AttentionGenerator):
         last = units[:, -1]
         steps = raw[..., : 3 * bones].reshape(*raw.shape[:2], bones, 3)
         root_steps = raw[..., 3 * bones :] * self.std.view(-1, 3)[self.root]
+        if c.detail:  # added after the low-pass, at most detail_bound per unit direction
+            per_frame = noise[:, c.noise :].view(len(prior), c.detail, c.future)
+            detail = c.detail_bound * self.detail_out(torch.cat([features, per_frame], dim=1)).transpose(1, 2)
+            steps = steps + detail[..., : 3 * bones].reshape(steps.shape)
+            root_steps = root_steps + detail[..., 3 * bones :] * lengths.mean(dim=1)[:, None, None]
         if c.kinematic_output == "velocity":  # the outputs change the seed's last velocity, integrated
             steps = torch.cumsum(steps + (units[:, -1] - units[:, -2])[:, None], dim=1)
             root_velocity = seed[:, -1, self.root] - seed[:, -2, self.root]

@@ -418,7 +418,7 @@ def write_samples(session: Session, path: Path, step: int) -> None:
     prior = source.windows[windows, : session.config.model.prior]
     control = source.controls[windows]
     noise = torch.Generator().manual_seed(1234)
-    size = session.config.model.noise if session.config.model.kind != "lstm" else 0
+    size = session.config.model.noise_inputs
     was_training = generator.training
     generator.eval()
     with torch.no_grad():

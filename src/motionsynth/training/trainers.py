@@ -79,8 +79,8 @@ class Trainer:
         return [self.context.device.index] if self.context.device.type == "cuda" else None
 
     def _noise(self, batch: int) -> torch.Tensor | None:
-        size = self.config.model.noise
-        if not size or self.config.model.kind == "lstm":
+        size = self.config.model.noise_inputs
+        if not size:
             return None
         return torch.randn(batch, size, generator=self.random).to(self.context.device)
 
