@@ -112,6 +112,23 @@ def test_data_may_be_a_prepared_folder(board, tmp_path):
     assert not (tmp_path / "other" / "prepared").exists()  # trained on the given folder itself
 
 
+def test_a_variant_is_one_more_model_of_the_same_run(board, tmp_path):
+    out, _, _ = board
+    again = compare(
+        tmp_path / "variants", preset="smoke", data=out / "prepared", models=["improved"],
+        variants=["improved-detail=improved"], overrides=["improved-detail:model.detail=2"], progress=False,
+    )  # fmt: skip
+    assert list(again["models"]) == ["improved", "improved-detail"]
+    details = {n: json.loads((tmp_path / "variants" / r / "config.json").read_text())["model"]["detail"]
+               for n, r in again["runs"].items()}  # fmt: skip
+    assert details == {"improved": 0, "improved-detail": 2}
+    assert again["models"]["improved-detail"]["rollouts"]["walk"]["bone_error_max_per_second"] < 1e-3
+    for bad, words in (("x=nope", "NAME=MODEL"), ("improved=improved", "already compared"), ("a b=paper", "NAME")):
+        result = cli("compare", "--preset", "smoke", "--out", str(tmp_path / "bad"), "--variant", bad)
+        assert result.returncode == 2 and words in result.stderr and "Traceback" not in result.stderr
+        assert not (tmp_path / "bad").exists()
+
+
 def test_short_clips_with_a_window_and_seed_of_their_own(tmp_path):
     """1-2 s clips at 30 fps, 5 made-up actions; `--window 40 --seed-frames 10 --pad hold`: each
     clip shorter than the window is held still to fill one, and every model is fitted to a

@@ -37,6 +37,11 @@ def register(commands: argparse._SubParsersAction) -> None:
         "--set", action="append", default=[], metavar="MODEL:KEY=VALUE",
         help="change one model's config, e.g. improved:train.iterations=1000 (repeatable)",
     )  # fmt: skip
+    parser.add_argument(
+        "--variant", action="append", default=[], metavar="NAME=MODEL",
+        help="one more model in the same run: a copy of the preset's MODEL named NAME, changed with --set NAME:KEY=VALUE "
+        "(e.g. --variant improved-seed1=improved --set improved-seed1:train.seed=1; repeatable)",
+    )  # fmt: skip
     parser.set_defaults(handler=run_compare)
 
 
@@ -45,6 +50,7 @@ def run_compare(args: argparse.Namespace) -> int:
 
     check_parent(args.out)
     models = [m.strip() for m in args.models.split(",") if m.strip()] if args.models else None
-    compare(args.out, preset=args.preset, data=args.data, models=models, overrides=args.set, pattern=args.pattern,
+    compare(args.out, preset=args.preset, data=args.data, models=models, overrides=args.set, variants=args.variant,
+            pattern=args.pattern,
             read_options=reading_options(args), **window_options(args))  # fmt: skip
     return 0

@@ -15,9 +15,10 @@ data. Stages, each resumable (a finished stage is read back, not redone):
 from __future__ import annotations
 
 import json
+import re
 import sys
 import time
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from importlib import resources
 from pathlib import Path
 
@@ -111,6 +112,7 @@ def compare(
     data: str | Path | None = None,
     models: list[str] | None = None,
     overrides: list[str] = (),
+    variants: list[str] = (),
     pattern: str | None = None,
     read_options: dict | None = None,
     window_modes: tuple[str, ...] = (),
@@ -122,7 +124,10 @@ def compare(
     """Train, measure and rank the preset's models; returns scoreboard.json's content.
     ``pattern`` and ``read_options``: how ``data`` files are read (data/library.py::scan_motions);
     ``window_modes``, ``window`` (default 125) and ``pad``: how they become windows (as ``data
-    prepare``); ``seed_frames`` (default 25): the models' seed and chunk length.
+    prepare``); ``seed_frames`` (default 25): the models' seed and chunk length. ``variants``:
+    ``NAME=MODEL`` items, each one more model trained and measured in the same run, a copy of
+    the preset's MODEL that ``overrides`` (``NAME:key=value``) can change (another setting or
+    another training seed, side by side with the original).
 
     Example (the smoke preset: tiny models, a minute on a CPU; "quick" is the real scoreboard):
         >>> import tempfile, motionsynth
@@ -133,8 +138,8 @@ def compare(
     table = presets()
     if preset not in table:
         raise ConfigError(f"unknown compare preset {preset!r}; valid: {', '.join(table)}")
-    p = table[preset]
-    chosen = list(p.models) if not models else models
+    p, added = _with_variants(table[preset], variants)
+    chosen = [*(m for m in (models or table[preset].models) if m not in added), *added]
     unknown = [m for m in chosen if m not in p.models]
     if unknown:
         raise ConfigError(f"unknown model {unknown[0]!r} for preset {preset}; valid: {', '.join(p.models)}")
@@ -154,6 +159,8 @@ def compare(
     stages = Stages(out, p, progress)
     source = str(Path(data).resolve()) if data else f"synthetic:subjects={p.subjects},seed=0"
     settings = {"preset": preset, "source": source, "overrides": sorted(overrides)}
+    if variants:
+        settings["variants"] = sorted(variants)
     if pattern or read_options:
         settings.update(pattern=pattern, read_options=dict(read_options or {}))
     framing_given = {"window_modes": list(window_modes), "window": window, "seed_frames": seed_frames,
@@ -202,6 +209,23 @@ def compare(
     write_markdown(out / "scoreboard.md", board)
     stages.say(f"wrote {out / 'scoreboard.md'}, {out / 'scoreboard.json'}")
     return board
+
+
+def _with_variants(p: ComparePreset, items) -> tuple[ComparePreset, list[str]]:
+    """The preset with ``NAME=MODEL`` variants (--variant) added as models, and their names."""
+    models, added = dict(p.models), []
+    for item in items:
+        name, sep, base = (part.strip() for part in item.partition("="))
+        if not sep or base not in p.models or not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", name):
+            raise ConfigError(
+                f"--variant expects NAME=MODEL with MODEL one of {', '.join(p.models)} and NAME of letters, digits, "
+                f"'.', '_' or '-', got {item!r}"
+            )
+        if name in models:
+            raise ConfigError(f"--variant {item!r}: a model named {name!r} is already compared")
+        models[name] = p.models[base]
+        added.append(name)
+    return replace(p, models=models), added
 
 
 def _model_overrides(items, p: ComparePreset) -> dict[str, list[str]]:
