@@ -44,15 +44,23 @@ class AttentionGenerator(nn.Module):
         frames = torch.cat([prior, control[:, None, :].expand(-1, c.prior, -1)], dim=-1)
         return self.bottleneck(self.encoder(frames.transpose(1, 2)))
 
+    def noise_input(self, prior: torch.Tensor, noise: torch.Tensor | None) -> torch.Tensor | None:
+        """The noise of one call, checked: (B, config.noise_inputs), zeros where None is given;
+        None when the network takes no noise."""
+        size = self.config.noise_inputs
+        if not size:
+            return None
+        if noise is None:
+            return torch.zeros(len(prior), size, device=prior.device, dtype=prior.dtype)
+        check_shape("noise", noise, (prior.shape[0], size))
+        return noise
+
     def forward(self, prior: torch.Tensor, control: torch.Tensor, noise: torch.Tensor | None = None) -> torch.Tensor:
         """(B, P, C), (B, Y), noise (B, noise) or None (zeros) -> future (B, F, C)."""
         c = self.config
         code = self.encode(prior, control)
-        if c.noise:
-            noise = (
-                torch.zeros(prior.shape[0], c.noise, device=prior.device, dtype=prior.dtype) if noise is None else noise
-            )
-            check_shape("noise", noise, (prior.shape[0], c.noise))
+        noise = self.noise_input(prior, noise)
+        if noise is not None:
             code = torch.cat([code, noise], dim=-1)
         features = self.expand(code).view(-1, c.hidden, c.future)  # (B, H, F)
         features = self.attention(self.decoder_in(features))

@@ -110,13 +110,7 @@ class KinematicGenerator(AttentionGenerator):
     def forward(self, prior: torch.Tensor, control: torch.Tensor, noise: torch.Tensor | None = None) -> torch.Tensor:
         c = self.config
         code = self.encode(prior, control)
-        if c.noise_inputs:
-            noise = (
-                torch.zeros(len(prior), c.noise_inputs, device=prior.device, dtype=prior.dtype)
-                if noise is None
-                else noise
-            )
-            check_shape("noise", noise, (prior.shape[0], c.noise_inputs))
+        noise = self.noise_input(prior, noise)
         if c.noise:
             code = torch.cat([code, noise[:, : c.noise]], dim=-1)
         features = self.attention(self.decoder_in(self.expand(code).view(-1, c.hidden, c.future)))
