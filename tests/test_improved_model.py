@@ -156,6 +156,11 @@ def test_config_validation_names_the_key():
         Config.from_toml("smoke", ["model.hidden=0"])
     with pytest.raises(ConfigError, match="train.replay"):
         Config.from_toml("improved", ["train.replay=2.0"])
+    with pytest.raises(ConfigError, match="model.detail must not be negative"):
+        Config.from_toml("improved", ["model.detail=-1"])
+    for bound in ("0.0", "0.6"):
+        with pytest.raises(ConfigError, match="model.detail_bound"):
+            Config.from_toml("improved", [f"model.detail_bound={bound}"])
 
 
 def test_rollout_training_generates_exact_bones_and_resumes(prepared, tmp_path):
