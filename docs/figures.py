@@ -18,8 +18,8 @@ HERE = Path(__file__).resolve().parent
 
 
 WANTED = [  # (action, variant kind) rows of the picture, in order
-    ("knock", "1 burst"), ("knock", "3 bursts"), ("lift", "from floor"), ("lift", "from table"),
-    ("throw", "overarm"), ("throw", "sidearm"), ("throw", "underarm"),
+    ("knock", "knuckles"), ("knock", "low"), ("lift", "squat"), ("lift", "side"),
+    ("throw", "overarm"), ("throw", "underarm"), ("throw", "dart"), ("throw", "throw-in"),
 ]  # fmt: skip
 
 

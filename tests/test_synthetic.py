@@ -22,7 +22,16 @@ from motionsynth.data.synthetic import (
     write_synthetic_tree,
 )
 from motionsynth.data.synthetic.actions import AFFECTS, walk
-from motionsynth.data.synthetic.body import _REAL_IDS, body_positions, make_subjects, place_in_world
+from motionsynth.data.synthetic.body import (
+    _REAL_IDS,
+    KNOCK_WAYS,
+    LIFT_FROM,
+    LIFTS,
+    THROWS,
+    body_positions,
+    make_subjects,
+    place_in_world,
+)
 from motionsynth.data.synthetic.calibration import calibration_table
 from motionsynth.formats.ptd import format_ptd
 from tests.helpers import SMALL, recording
@@ -103,9 +112,10 @@ def test_walking_speed_ranks_sad_neutral_happy_angry(library):
     assert median["sad"] < median["neutral"] < min(median["happy"], median["angry"]), median
 
 
-# measured 2026-12-15 on the default library (docs/synthetic.md): action 0.949, affect 0.494 (the
-# first, easy library: 0.9999 and 0.752, outside the band)
-BAND = {"action": (0.92, 0.975), "affect": (0.42, 0.58)}
+# measured 2026-12-15 on the default library (docs/synthetic.md): action 0.845, affect 0.475 (the
+# first, easy library: 0.9999 and 0.752, outside the band; the library before its long tail of
+# ways: 0.949 and 0.494, outside the action band too)
+BAND = {"action": (0.82, 0.875), "affect": (0.42, 0.58)}
 
 
 def window_features(p):
@@ -151,9 +161,11 @@ def test_every_action_is_done_in_several_ways(library):
             v = m.metadata["variant"]
             ways.setdefault(m.labels["action"], []).append((v["kind"], v["hand"]))
     kinds = {a: {k for k, _ in w} for a, w in ways.items()}
-    assert kinds["throw"] == {"overarm", "sidearm", "underarm"}
-    assert kinds["lift"] == {"from floor", "from chair", "from table"}
-    assert kinds["knock"] == {"1 burst", "2 bursts", "3 bursts"}
+    assert kinds["throw"] == set(THROWS) and kinds["lift"] == set(LIFTS) and kinds["knock"] == set(KNOCK_WAYS)
+    arm = [m.metadata["variant"] for m in library if m.labels["action"] != "walk"]
+    assert {v["source"] for v in arm if "source" in v} == set(LIFT_FROM)  # floor, chair, table
+    assert {v["bursts"] for v in arm if "bursts" in v} == {1, 2, 3}
+    assert 0.05 < np.mean([v["overhead"] for v in arm if "overhead" in v]) < 0.5  # some loads go overhead
     lifts = [h for _, h in ways["lift"]]
     assert 0.3 < lifts.count("both") / len(lifts) < 0.9  # one hand or both
     dominant = {m.subject: m.metadata["handedness"] for m in library}

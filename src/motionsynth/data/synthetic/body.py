@@ -68,18 +68,30 @@ def subject_ids(count: int, rng: np.random.Generator) -> list[str]:
     return ids
 
 
-# the default library's variants of lifting and throwing, with their overall frequencies
+# the default library's ways of knocking, lifting and throwing, with their overall frequencies:
+# a common way and a long tail of others, several of them close to another action's ways
+KNOCK_WAYS = {"knuckles": 0.45, "fist": 0.15, "palm": 0.15, "low": 0.15, "frame": 0.1}
 LIFT_FROM = {"floor": 0.4, "chair": 0.3, "table": 0.3}
-THROWS = {"overarm": 0.5, "sidearm": 0.25, "underarm": 0.25}
+LIFTS = {"squat": 0.45, "stoop": 0.3, "side": 0.25}
+THROWS = {"overarm": 0.3, "sidearm": 0.12, "underarm": 0.12, "dart": 0.12, "chest": 0.1, "throw-in": 0.08,
+          "toss": 0.08, "backhand": 0.08}  # fmt: skip
 
 
 def habits(rng: np.random.Generator) -> dict:
-    """A subject's habitual ways: preferred throw and lift variants, how often both hands lift,
-    the door height they knock at, and personal offsets of the arm's angles (radians)."""
+    """A subject's habitual ways: preferred ways of knocking, lifting and throwing, how often both
+    hands lift and the load goes overhead, the door height they knock at, and personal offsets of
+    the arm's angles (radians)."""
     concentration = 0.3
+
+    def preferred(ways: dict) -> tuple:
+        return tuple(rng.dirichlet(concentration * len(ways) * np.array(list(ways.values()))))
+
     return {
-        "throw": tuple(rng.dirichlet(concentration * 3 * np.array(list(THROWS.values())))),
-        "lift": tuple(rng.dirichlet(concentration * 3 * np.array(list(LIFT_FROM.values())))),
+        "throw": preferred(THROWS),
+        "lift": preferred(LIFT_FROM),
+        "lift_way": preferred(LIFTS),
+        "knock": preferred(KNOCK_WAYS),
+        "overhead": float(rng.uniform(0.0, 0.6)),
         "two_hands": float(rng.uniform(0.2, 1.0)),
         "knock_height": float(rng.uniform(70, 110)),
         "shoulder": float(np.radians(rng.normal(0.0, 15.0))),

@@ -6,10 +6,15 @@ a lift; between repetitions people sway, shift their weight and touch their face
 draws, per recording:
 
 - **knock**: either hand (the dominant one 65 %), a door at chest to head height, two to seven
-  knocks in each of one to three bursts, a per-knock tempo;
-- **lift**: from the floor, a chair or a table, with one hand or both, carried to the chest and
-  placed anywhere from table to shelf height;
-- **throw**: overarm, sidearm or underarm, with a varied wind-up and follow-through;
+  knocks in each of one to three bursts, a per-knock tempo; with the knuckles, the side of the
+  fist, a flat hand, at a low hatch or with the other hand on the door frame;
+- **lift**: from the floor, a chair or a table, with one hand or both, squatting, stooping or
+  from the side, carried to the chest and placed anywhere from table to shelf height or
+  overhead;
+- **throw**: overarm, sidearm, underarm, a dart, a two-handed chest pass or overhead throw-in,
+  a gentle toss or a backhand, with a varied wind-up and follow-through;
+- each subject's habitual ways (``body.habits``): a long tail of rarer ways, several close to
+  another action's, each done mostly by the few subjects who prefer it;
 - **idle** before, between and after: postural sway, weight shifts and, at the subject's own
   rate, fidgets (touching the face, adjusting clothes, clasped or folded arms, waving,
   reaching, stretching, pointing);
@@ -39,7 +44,7 @@ from motionsynth.data.synthetic.actions import (
     key_frames,
     warp_with_times,
 )
-from motionsynth.data.synthetic.body import LIFT_FROM, THROWS, Subject
+from motionsynth.data.synthetic.body import KNOCK_WAYS, LIFT_FROM, LIFTS, THROWS, Subject
 
 KNOCKS = {"angry": (3, 8), "sad": (2, 5), "happy": (3, 7), "neutral": (2, 6)}  # [low, high) per burst
 STRENGTH = {"angry": 1.35, "sad": 0.7, "happy": 1.1, "neutral": 1.0}
@@ -236,15 +241,36 @@ def _knock(
 ) -> list[Key]:
     strength = (1.0 + k * (STRENGTH[affect] - 1.0)) * rng.uniform(0.75, 1.25)
     counts = KNOCKS[affect if rng.random() < min(k, 1.0) else "neutral"]
+    way = str(rng.choice(list(KNOCK_WAYS), p=habit["knock"]))
     height = (habit["knock_height"] + rng.uniform(-10, 10)) * RAD
     elbow = rng.uniform(70, 115) * RAD
     raised = {f"sh_flex_{d}": height, f"sh_abd_{d}": rng.uniform(5, 20) * RAD, f"elbow_{d}": elbow,
               "lean": rest["lean"] + rng.uniform(0, 6) * RAD, "twist": rng.uniform(-6, 6) * RAD}  # fmt: skip
-    hit = dict(raised, **{f"elbow_{d}": elbow - 16 * strength * RAD, f"sh_flex_{d}": height + 5 * strength * RAD})
     knock_move = rng.uniform(0.07, 0.13)
+    if way == "fist":  # the side of the fist, struck down from the shoulder
+        raised |= {f"sh_flex_{d}": height + 15 * RAD, f"elbow_{d}": rng.uniform(100, 130) * RAD}
+        hit = dict(raised, **{f"sh_flex_{d}": raised[f"sh_flex_{d}"] - 14 * strength * RAD})
+        knock_move *= 1.3
+    elif way == "palm":  # a flat hand slapped against the door, the arm almost straight
+        raised |= {f"sh_flex_{d}": height - 5 * RAD, f"elbow_{d}": rng.uniform(15, 40) * RAD}
+        hit = dict(
+            raised, **{f"sh_flex_{d}": height + 3 * strength * RAD, f"elbow_{d}": raised[f"elbow_{d}"] - 8 * RAD}
+        )
+    else:  # knuckles, also on a low hatch or a car window, or with the other hand on the door frame
+        if way == "low":
+            bend = rng.uniform(8, 20) * RAD
+            raised |= {f"sh_flex_{d}": rng.uniform(25, 50) * RAD, "lean": rest["lean"] + rng.uniform(18, 35) * RAD,
+                       "knee_l": rest["knee_l"] + bend, "knee_r": rest["knee_r"] + bend,
+                       "hip_flex_l": 0.6 * bend, "hip_flex_r": 0.6 * bend}  # fmt: skip
+        elif way == "frame":
+            o = _other(d)
+            raised |= {f"sh_flex_{o}": rng.uniform(95, 130) * RAD, f"sh_abd_{o}": rng.uniform(25, 45) * RAD,
+                       f"elbow_{o}": rng.uniform(30, 70) * RAD}  # fmt: skip
+        hit = dict(raised, **{f"elbow_{d}": raised[f"elbow_{d}"] - 16 * strength * RAD,
+                              f"sh_flex_{d}": raised[f"sh_flex_{d}"] + 5 * strength * RAD})  # fmt: skip
     keys = [Key(rng.uniform(0.5, 0.9), rng.uniform(0.05, 0.3), raised)]
     bursts = int(rng.choice([1, 2, 3], p=[0.3, 0.4, 0.3]))
-    variant.update(kind=f"{bursts} burst{'s' if bursts > 1 else ''}", height_deg=round(height / RAD, 1))
+    variant.update(kind=way, bursts=bursts, height_deg=round(height / RAD, 1))
     for burst in range(bursts):
         for _ in range(int(rng.integers(*counts))):
             keys += [Key(knock_move, 0.02, hit), Key(knock_move * 1.2, rng.uniform(0.02, 0.1), raised)]
@@ -256,17 +282,24 @@ def _knock(
 
 def _lift(rest: dict, d: str, affect: str, k: float, rng: np.random.Generator, habit: dict, variant: dict) -> list[Key]:
     source = rng.choice(list(LIFT_FROM), p=habit["lift"])
+    way = str(rng.choice(list(LIFTS), p=habit["lift_way"]))
     depth = {"floor": rng.uniform(0.8, 1.0), "chair": rng.uniform(0.45, 0.65), "table": rng.uniform(0.12, 0.3)}[source]
-    hands = "lr" if rng.random() < habit["two_hands"] else d
-    variant.update(kind=f"from {source}", hand="both" if hands == "lr" else d)
-    down = {"lean": rest["lean"] + 62 * depth * RAD, "head": rest["head"] - 10 * depth * RAD}
+    hands = d if way == "side" or rng.random() >= habit["two_hands"] else "lr"
+    overhead = rng.random() < habit["overhead"]
+    variant.update(kind=way, source=source, overhead=bool(overhead), hand="both" if hands == "lr" else d)
+    # squat: knees and hips; stoop: the back, knees nearly straight; side: one hand, turned and bent sideways
+    lean, hip, knee = {"squat": (62, 38, 65), "stoop": (80, 50, 15), "side": (45, 30, 45)}[way]
+    down = {"lean": rest["lean"] + lean * depth * RAD, "head": rest["head"] - 10 * depth * RAD}
     for s in "lr":
-        down[f"hip_flex_{s}"] = 38 * depth * RAD
-        down[f"knee_{s}"] = rest[f"knee_{s}"] + 65 * depth * rng.uniform(0.7, 1.2) * RAD
+        down[f"hip_flex_{s}"] = hip * depth * RAD
+        down[f"knee_{s}"] = rest[f"knee_{s}"] + knee * depth * rng.uniform(0.7, 1.2) * RAD
     reach = (10 + (1 - depth) * 45) * RAD
     for s in hands:
         down[f"sh_flex_{s}"] = reach
         down[f"elbow_{s}"] = rng.uniform(5, 25) * RAD
+    if way == "side":
+        down |= {"twist": -_sign(d) * rng.uniform(25, 45) * RAD, "side": -_sign(d) * rng.uniform(10, 20) * RAD,
+                 f"sh_abd_{d}": rng.uniform(20, 40) * RAD}  # fmt: skip
     for s in set("lr") - set(hands):  # the free hand steadies itself on the thigh
         down[f"sh_flex_{s}"] = 0.6 * reach
         down[f"elbow_{s}"] = rng.uniform(15, 40) * RAD
@@ -280,11 +313,13 @@ def _lift(rest: dict, d: str, affect: str, k: float, rng: np.random.Generator, h
     for s in set("lr") - set(hands):
         carry[f"sh_flex_{s}"] = rest[f"sh_flex_{s}"]
         carry[f"elbow_{s}"] = rest[f"elbow_{s}"]
-    shelf = rng.uniform(35, 110) * RAD
-    place = {"lean": rest["lean"] + (rng.uniform(5, 20) if shelf < 60 * RAD else rng.uniform(-3, 4)) * RAD}
+    if way == "side":
+        carry |= {"twist": 0.0, "side": 0.0, f"sh_abd_{d}": rest[f"sh_abd_{d}"]}
+    shelf = rng.uniform(140, 170) * RAD if overhead else rng.uniform(35, 110) * RAD
+    place = {"lean": rest["lean"] + (rng.uniform(5, 20) if shelf < 60 * RAD else rng.uniform(-6, 4)) * RAD}
     for s in hands:
         place[f"sh_flex_{s}"] = shelf
-        place[f"elbow_{s}"] = rng.uniform(15, 60) * RAD
+        place[f"elbow_{s}"] = rng.uniform(10, 35 if overhead else 60) * RAD
     back = {n: rest[n] for n in place if n != "lean"}
     return [
         Key(rng.uniform(0.9, 1.4), rng.uniform(0.2, 0.6), down),
@@ -299,7 +334,7 @@ def _throw(
 ) -> list[Key]:
     o, sign = _other(d), _sign(d)
     kind = str(rng.choice(list(THROWS), p=habit["throw"]))
-    variant.update(kind=kind)
+    variant.update(kind=kind, **({"hand": "both"} if kind in ("chest", "throw-in") else {}))
     w = rng.uniform(0.6, 1.2)  # wind-up size
     f = rng.uniform(0.5, 1.2)  # follow-through size
     if kind == "overarm":
@@ -324,6 +359,34 @@ def _throw(
             "twist": 30 * f * sign * RAD,
             "lean": 10 * f * RAD,
         }
+    elif kind == "dart":  # the upper arm held up, one flick of the forearm
+        wind = {f"sh_flex_{d}": rng.uniform(85, 105) * RAD, f"sh_abd_{d}": rng.uniform(5, 20) * RAD,
+                f"elbow_{d}": rng.uniform(115, 140) * RAD, "twist": -8 * w * sign * RAD}  # fmt: skip
+        release = {f"sh_flex_{d}": rng.uniform(80, 100) * RAD, f"elbow_{d}": rng.uniform(15, 35) * RAD,
+                   "lean": rest["lean"] + 4 * f * RAD, "twist": 5 * sign * RAD}  # fmt: skip
+        follow = {f"sh_flex_{d}": rng.uniform(60, 80) * RAD, f"elbow_{d}": rng.uniform(10, 25) * RAD}
+    elif kind in ("chest", "throw-in"):  # two hands: a chest pass, or overhead as at a throw-in
+        up = kind == "throw-in"
+        wind = {"lean": rest["lean"] + (-12 * w if up else -3) * RAD}
+        release = {"lean": rest["lean"] + (14 if up else 10) * f * RAD}
+        follow = {"lean": rest["lean"] + (18 if up else 6) * f * RAD}
+        for s in "lr":
+            wind |= {f"sh_flex_{s}": rng.uniform(*((155, 175) if up else (25, 40))) * RAD,
+                     f"elbow_{s}": rng.uniform(*((80, 115) if up else (115, 135))) * RAD,
+                     f"sh_abd_{s}": rng.uniform(10, 25) * RAD}  # fmt: skip
+            release |= {f"sh_flex_{s}": rng.uniform(*((95, 115) if up else (80, 95))) * RAD,
+                        f"elbow_{s}": rng.uniform(5, 25) * RAD}  # fmt: skip
+            follow |= {f"sh_flex_{s}": rng.uniform(60, 80) * RAD, f"elbow_{s}": 20 * RAD}
+    elif kind == "toss":  # a gentle underarm toss, no bend
+        wind = {f"sh_flex_{d}": -rng.uniform(10, 20) * w * RAD, f"elbow_{d}": rng.uniform(15, 30) * RAD}
+        release = {f"sh_flex_{d}": rng.uniform(35, 60) * RAD, f"elbow_{d}": rng.uniform(15, 35) * RAD}
+        follow = {f"sh_flex_{d}": rng.uniform(50, 70) * f * RAD}
+    elif kind == "backhand":  # a frisbee: the arm across the body, then out
+        wind = {f"sh_flex_{d}": rng.uniform(50, 70) * RAD, f"sh_abd_{d}": -rng.uniform(25, 40) * RAD,
+                f"elbow_{d}": rng.uniform(90, 120) * RAD, "twist": 20 * w * sign * RAD}  # fmt: skip
+        release = {f"sh_flex_{d}": rng.uniform(75, 90) * RAD, f"sh_abd_{d}": rng.uniform(50, 75) * RAD,
+                   f"elbow_{d}": rng.uniform(10, 25) * RAD, "twist": -20 * sign * RAD}  # fmt: skip
+        follow = {f"sh_abd_{d}": rng.uniform(80, 95) * RAD, f"sh_flex_{d}": 70 * RAD}
     else:  # underarm: bend, swing back, swing through
         bend = rng.uniform(10, 25) * RAD
         wind = {f"sh_flex_{d}": -35 * w * RAD, f"elbow_{d}": rng.uniform(10, 25) * RAD, "lean": rest["lean"] + rng.uniform(10, 20) * RAD,
@@ -338,4 +401,4 @@ def _throw(
     ]
 
 
-__all__ = ["LIFT_FROM", "THROWS", "affect_intensity", "arm_action", "intensity"]
+__all__ = ["KNOCK_WAYS", "LIFTS", "LIFT_FROM", "THROWS", "affect_intensity", "arm_action", "intensity"]
