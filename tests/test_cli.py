@@ -118,9 +118,10 @@ def test_calibrate_recognition_command():
     far above chance (25 %) with two training subjects (one of the three held-out subjects is
     mostly called "knock": two subjects are too few to generalise from, so no tighter bound)."""
     spec = "synthetic:subjects=3,repetitions=1,walks=1,difficulty=easy"
-    result = run_cli("data", "calibrate", "--recognition", spec, "--json")
+    result = run_cli("data", "calibrate", "--recognition", spec, "--json", "--steps", "300")
     assert result.returncode == 0, result.stdout + result.stderr
     out = json.loads(result.stdout)
+    assert out["classifier"]["steps"] == 300
     assert set(out["loso"]) == set(out["loso_std"]) == {"1.0", "0.2", "0.1"}
     assert set(out["loso"]["1.0"]) == {"knock", "lift", "throw", "walk"} and out["subjects"] == 3
     assert out["macro_f1"]["1.0"] > 50 and out["windows"] > 200
@@ -128,6 +129,8 @@ def test_calibrate_recognition_command():
     assert "[2/3]" in result.stderr  # progress goes to stderr, the JSON alone to stdout
     bad = run_cli("data", "calibrate", "--recognition", "synthetic:subjects=3", "synthetic:subjects=4")
     assert bad.returncode != 0 and "takes one library" in bad.stderr and "Traceback" not in bad.stderr
+    bad = run_cli("data", "calibrate", "--recognition", spec, "--steps", "0")
+    assert bad.returncode != 0 and "--steps must be at least 1" in bad.stderr and "Traceback" not in bad.stderr
 
 
 def test_calibrate_command(real_ptd):

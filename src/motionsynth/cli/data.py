@@ -96,7 +96,13 @@ def register(commands: argparse._SubParsersAction) -> None:
     cal.add_argument(
         "--recognition",
         action="store_true",
-        help="measure LOSO recognition difficulty (about 2 minutes on 2 cores for the default library)",
+        help="measure LOSO recognition difficulty (about 7 minutes on 2 cores for the default library)",
+    )
+    cal.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        help="with --recognition: Adam steps per classifier (default: the fast preset's 2400)",
     )
     cal.add_argument("--subjects", type=int, default=30, help="synthetic subjects to measure (default 30)")
     cal.add_argument("--seed", type=int, default=0, help="library seed (default 0)")
@@ -223,12 +229,20 @@ def run_calibrate(args: argparse.Namespace) -> int:
 
 
 def _calibrate_recognition(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
     from motionsynth.workflows.difficulty import format_difficulty, recognition_difficulty
+    from motionsynth.workflows.reproduce import PRESETS
 
     if len(args.real) > 1:
         raise MotionsynthError(f"--recognition takes one library, got {len(args.real)}: {' '.join(args.real)}")
     source = args.real[0] if args.real else f"synthetic:subjects={args.subjects},seed={args.seed}"
     motions, _, _ = _scan(source)
-    result = recognition_difficulty(motions, source)
+    classifier = None
+    if args.steps is not None:
+        if args.steps < 1:
+            raise MotionsynthError(f"--steps must be at least 1, got {args.steps}")
+        classifier = replace(PRESETS["fast"].classifier, steps=args.steps)
+    result = recognition_difficulty(motions, source, classifier=classifier)
     print(json.dumps(result, indent=2) if args.json else format_difficulty(result))
     return 0

@@ -31,7 +31,7 @@ STEPS = 4  # 25 seed frames + 4 x 25 generated = 125, as the paper
 ROLLOUT_SECONDS = 30.0
 DEMO_TIMELINE = "walk:3,knock:4,lift:4,throw:4"  # 15 s through all four actions (timeline.gif)
 MEASURED_TIMELINE = "walk:5,knock:5,lift:5,throw:5"  # room to judge each segment from 1 s in
-EVALUATOR = ClassifierConfig(steps=300, batch_size=32, hidden=32, features=32)  # as compare --preset quick
+EVALUATOR = ClassifierConfig(steps=2400, batch_size=32, hidden=32, features=32)  # as compare --preset quick
 
 
 def prepared_data(folder: Path, spec: SyntheticSpec, progress: bool) -> Path:
