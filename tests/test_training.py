@@ -25,27 +25,27 @@ from tests.helpers import SMALL, free_port, recording
 REPO = Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture(scope="module")
-def prepared(tmp_path_factory):
+def _prepared(tmp_path_factory, spec, folder: str):
+    """4 subjects x 4 actions x 2 affects of ``spec``'s library, the last subject held out."""
     motions = [
-        recording(a, f, s) for s in range(4) for a in ("walk", "knock", "lift", "throw") for f in ("neutral", "sad")
-    ]
-    data = prepare(motions, PrepareOptions(test_subjects=(motions[-1].subject,)), progress=False)
-    return save_prepared(data, tmp_path_factory.mktemp("data") / "prepared")
-
-
-@pytest.fixture(scope="module")
-def easy_prepared(tmp_path_factory):
-    """The same recordings from the first (easy) library: one way per action, no idling."""
-    easy = replace(SMALL, difficulty="easy")
-    motions = [
-        recording(a, f, s, spec=easy)
+        recording(a, f, s, spec=spec)
         for s in range(4)
         for a in ("walk", "knock", "lift", "throw")
         for f in ("neutral", "sad")
     ]
     data = prepare(motions, PrepareOptions(test_subjects=(motions[-1].subject,)), progress=False)
-    return save_prepared(data, tmp_path_factory.mktemp("easy") / "prepared")
+    return save_prepared(data, tmp_path_factory.mktemp(folder) / "prepared")
+
+
+@pytest.fixture(scope="module")
+def prepared(tmp_path_factory):
+    return _prepared(tmp_path_factory, SMALL, "data")
+
+
+@pytest.fixture(scope="module")
+def easy_prepared(tmp_path_factory):
+    """The same recordings from the first (easy) library: one way per action, no idling."""
+    return _prepared(tmp_path_factory, replace(SMALL, difficulty="easy"), "easy")
 
 
 def smoke(*overrides: str) -> Config:

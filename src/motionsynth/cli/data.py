@@ -96,7 +96,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     cal.add_argument(
         "--recognition",
         action="store_true",
-        help="measure LOSO recognition difficulty (about 7 minutes on 2 cores for the default library)",
+        help="measure LOSO recognition difficulty (about 11 minutes on 2 cores for the default library; --steps 300: about 2)",
     )
     cal.add_argument(
         "--steps",
