@@ -15,7 +15,8 @@ REPO = Path(__file__).resolve().parents[1]
 ROLLOUT_KEYS = {
     "bone_error_1_5s", "bone_error_25_30s", "bone_error_max_per_second", "acceleration_25_30s_over_real",
     "energy_25_30s_over_real", "foot_skating", "foot_skating_over_real", "npss_0_5s", "npss_25_30s",
-    "npss_late_over_early", "seam_jump_over_real_step", "frozen", "exploding",
+    "npss_late_over_early", "seam_jump_over_real_step", "chunk_locked_share", "chunk_locked_over_real", "frozen",
+    "exploding",
 }  # fmt: skip
 
 

@@ -96,6 +96,28 @@ def test_detail_head_keeps_bones_exact_changes_with_its_noise_and_stays_bounded(
         g(seed, torch.eye(4)[:2], torch.randn(2, 4))  # the per-frame noise is part of the input
 
 
+def test_step_bound_keeps_every_direction_within_its_angle_of_the_seed():
+    seed = torch.randn(4, 25, 45) * 0.3
+    bound = 0.3  # each of 3 components within 0.3: at most asin(0.3 * sqrt(3)) = 31.3 degrees away
+
+    def largest_turn(step_bound):
+        torch.manual_seed(5)
+        g = KinematicGenerator(ModelConfig(kind="kinematic", hidden=16, latent=16, noise=4, step_bound=step_bound))
+        g.set_normaliser(torch.zeros(45), torch.ones(45))
+        with torch.no_grad():
+            g.decoder_out[-1].weight.normal_(0, 0.5)
+            out = g(seed, torch.eye(4), torch.randn(4, 4))
+        last = g.bone_vectors(seed.view(4, 25, 15, 3)[:, -1:])
+        now = g.bone_vectors(out.view(4, 25, 15, 3))
+        cos = (now * last).sum(-1) / (now.norm(dim=-1) * last.norm(dim=-1))
+        return float(torch.rad2deg(torch.arccos(cos.clamp(-1, 1))).max())
+
+    assert largest_turn(0.0) > 60.0
+    assert largest_turn(bound) <= np.degrees(np.arcsin(bound * np.sqrt(3))) + 1e-3
+    with pytest.raises(ConfigError, match="model.step_bound"):
+        ModelConfig(kind="kinematic", step_bound=-1.0)
+
+
 def test_sequence_critic_scores_any_length_per_sample():
     critic = SequenceCritic(ModelConfig(critic_hidden=8))
     control = torch.eye(4)[[0, 1, 2]]
@@ -222,3 +244,62 @@ def test_mirroring_swaps_sides_and_twice_gives_the_motion_back(prepared):
     metres, mirrored = trainer._metres(frames), trainer._metres(once)
     left, right = BML15.index("left_wrist"), BML15.index("right_wrist")
     assert torch.allclose(mirrored[..., left, 1], -metres[..., right, 1], atol=1e-4)
+
+
+def test_shifted_classifier_windows_start_inside_the_seed_and_straddle_the_seams(prepared):
+    config = Config.from_toml("improved", ["train.classify='shifted'", *SMALL])
+    trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    seeds, fake = torch.randn(3, 25, 45), torch.randn(3, 100, 45)
+    sequence = torch.cat([seeds, fake], 1)
+    starts = set()
+    for _ in range(40):
+        frames = trainer._classified(seeds, fake)
+        assert frames.shape == fake.shape
+        start = next(s for s in range(1, 26) if torch.equal(sequence[:, s : s + 100], frames))
+        starts.add(start)
+    assert len(starts) > 10 and max(starts) <= 25  # random phases, every window inside the sequence
+    chunks = Config.from_toml("improved", SMALL)
+    trainer = _session(chunks, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    assert trainer._classified(seeds, fake) is fake
+    with pytest.raises(ConfigError, match="train.classify"):
+        Config.from_toml("improved", ["train.classify='random'"])
+
+
+def test_reconstruction_term_is_trained_and_logged_only_when_asked(prepared, tmp_path):
+    import json
+
+    for weight, logged in (("1.0", True), ("0.0", False)):
+        config = Config.from_toml("improved", ["train.iterations=2", f"loss.reconstruction={weight}", *SMALL])
+        run = train(config, prepared, tmp_path / weight, progress=False)
+        stats = [json.loads(line) for line in (run / "stats.jsonl").read_text().splitlines()]
+        values = [s["generator/reconstruction"] for s in stats if "generator/reconstruction" in s]
+        assert bool(values) == logged and all(v > 0 for v in values)
+
+
+def test_a_rollout_that_keeps_part_of_each_call_continues_from_what_it_kept():
+    from motionsynth.models import Rollout
+
+    g, _, _ = _random_generator(3)
+    seed, control = torch.randn(2, 25, 45), torch.eye(4)[:2]
+    rolled = Rollout(g, 4)
+    assert rolled.calls(None) == 4 and rolled.calls(10) == 10 and rolled.calls(25) == 4
+    noise = torch.randn(2, 10, 4)
+    with torch.no_grad():
+        out = rolled(seed, control, noise, keep=10)
+        first = g(seed, control, noise[:, 0])[:, :10]
+        second = g(torch.cat([seed, first], 1)[:, -25:], control, noise[:, 1])[:, :10]
+    assert out.shape == (2, 100, 45)
+    assert torch.allclose(out[:, :10], first, atol=1e-6) and torch.allclose(out[:, 10:20], second, atol=1e-5)
+
+
+def test_varied_seams_draw_a_kept_length_per_rollout(prepared):
+    config = Config.from_toml("improved", ["train.keep_min=13", *SMALL])
+    trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    kept = {trainer._keep() for _ in range(200)}
+    assert kept == set(range(13, 26))
+    prior, _, control = trainer._batch()
+    assert trainer._rollout(trainer.rollout, prior, control).shape == (len(prior), 100, 45)
+    plain = _session(Config.from_toml("improved", SMALL), prepared, Context(0, 1, torch.device("cpu"))).trainer
+    assert plain._keep() is None
+    with pytest.raises(ConfigError, match="train.keep_min"):
+        Config.from_toml("improved", ["train.keep_min=-1"])

@@ -64,6 +64,20 @@ def test_seam_ratio_is_one_for_constant_velocity_and_sees_a_jump():
     assert quality.seam_ratio(p, 25, 25, 0.01) == pytest.approx((1 + 6 + 1 + 1) / 4)
 
 
+def test_chunk_locked_share_sees_a_pattern_every_chunk_repeats(rng):
+    t = np.arange(400)
+    slow = np.sin(2 * np.pi * t / 170)[None, :, None].repeat(3, 0).repeat(2, 2)
+    locked = np.sin(2 * np.pi * t / 25)[None, :, None].repeat(3, 0).repeat(2, 2)
+    assert quality.chunk_locked_share(locked, 25, 4) == pytest.approx(1.0)
+    assert quality.chunk_locked_share(slow, 25, 4) < 0.1  # slow motion is not locked to the chunk
+    assert quality.chunk_locked_share(slow + 0.3 * locked, 25, 4) > 3 * quality.chunk_locked_share(slow, 25, 4)
+    assert quality.chunk_locked_share(np.ones((2, 100, 3)), 25, 4) == 0.0  # frozen
+    noise = rng.normal(size=(50, 400, 4))
+    assert quality.chunk_locked_share(noise, 25, 4) == pytest.approx(0.25, abs=0.02)  # chance: 1 / chunks
+    with pytest.raises(ValueError, match="at least 100 frames"):
+        quality.chunk_locked_share(noise[:, :99], 25, 4)
+
+
 def test_bone_error_by_second_and_segments():
     p = np.zeros((1, 60, 15, 3))
     for j, parent in enumerate(BML15.parents):

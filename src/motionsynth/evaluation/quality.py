@@ -126,6 +126,24 @@ def seam_ratio(positions: np.ndarray, prior: int, future: int, real_step: float)
     return float(jumps.mean() / real_step)
 
 
+def chunk_locked_share(series: np.ndarray, chunk: int, chunks: int) -> float:
+    """How much of a motion repeats with the generator's chunk period. ``series`` (N, T, D)
+    (joint angles, say) is cut into blocks of ``chunks`` x ``chunk`` frames from its start; in
+    each block the variance over the chunk phase of the mean over the block's chunks is divided
+    by the block's variance (both summed over D), then averaged over blocks and motions. Real
+    clips cut the same way score what chance and their own rhythm give; a pattern repeated in
+    every chunk scores up to 1; a frozen motion scores 0."""
+    x = np.asarray(series, np.float64)
+    size = chunk * chunks
+    blocks = x.shape[1] // size
+    if blocks == 0 or chunks < 2:
+        raise ValueError(f"chunk-locked share needs at least {size} frames and 2 chunks, got {x.shape[1]} and {chunks}")
+    x = x[:, : blocks * size].reshape(x.shape[0], blocks, chunks, chunk, -1)
+    locked = x.mean(axis=2).var(axis=2).sum(axis=-1)  # (N, blocks)
+    total = x.reshape(x.shape[0], blocks, size, -1).var(axis=2).sum(axis=-1)
+    return float(np.mean(locked / np.maximum(total, 1e-12)))
+
+
 def bone_error_by_second(positions: np.ndarray, reference: np.ndarray, bones, fps: float) -> np.ndarray:
     """(seconds,) mean |length - reference| / reference over motions, bones and each second's
     frames; ``reference`` (N, S) per motion (e.g. its seed's mean bone lengths)."""

@@ -42,6 +42,7 @@ class ModelConfig:
     smoothing: float = 0.0  # kinematic generator: Gaussian sigma (frames) over its raw outputs; 0 = off
     detail: int = 0  # kinematic generator: per-frame noise channels of an unsmoothed, bounded detail head; 0 = off
     detail_bound: float = 0.02  # kinematic generator: the detail head's largest change of a unit bone direction
+    step_bound: float = 0.0  # kinematic generator: soft bound (tanh) of each bone-direction output; 0 = unbounded
 
     @property
     def noise_inputs(self) -> int:
@@ -73,6 +74,8 @@ class ModelConfig:
             raise ConfigError(f"model.detail must not be negative, got {self.detail}")
         if not 0.0 < self.detail_bound <= 0.5:
             raise ConfigError(f"model.detail_bound must be in (0, 0.5], got {self.detail_bound}")
+        if not 0.0 <= self.step_bound <= 10.0:
+            raise ConfigError(f"model.step_bound must be between 0 (off) and 10, got {self.step_bound}")
         if self.noise < 0:
             raise ConfigError(f"model.noise must not be negative, got {self.noise}")
         if self.prior < 4:

@@ -52,13 +52,14 @@ class KinematicGenerator(AttentionGenerator):
     (the pelvis) in normalised units. With ``kinematic_output="velocity"`` the outputs are
     instead changes to the seed's last frame-to-frame velocity, summed over the frames, so
     motion continues smoothly through the seam; ``smoothing`` (frames) low-passes the outputs
-    with a fixed Gaussian. ``detail`` adds a second head after the low-pass: from the decoder's
-    features and ``detail`` channels of fresh noise per frame, a change of each bone direction
-    of at most ``detail_bound`` (and of the root, times the mean bone length), so the fine,
-    frame-to-frame texture of recorded markers can be learned without the smooth motion
-    jittering. Positions follow by forward kinematics with each
-    sample's mean bone lengths over its seed, so every generated bone keeps its seed length
-    exactly. ``set_normaliser`` must be called before training (the trainer does it).
+    with a fixed Gaussian; ``step_bound`` bounds each output softly (tanh), so that no frame's
+    direction can ignore the seed's. ``detail`` adds a second head after the low-pass: from
+    the decoder's features and ``detail`` channels of fresh noise per frame, a change of each
+    bone direction of at most ``detail_bound`` (and of the root, times the mean bone length),
+    so the fine, frame-to-frame texture of recorded markers can be learned without the smooth
+    motion jittering. Positions follow by forward kinematics with each sample's mean bone
+    lengths over its seed, so every generated bone keeps its seed length exactly.
+    ``set_normaliser`` must be called before training (the trainer does it).
     """
 
     def __init__(self, config: ModelConfig) -> None:
@@ -129,6 +130,8 @@ class KinematicGenerator(AttentionGenerator):
         units = vectors[:, -2:] / vectors[:, -2:].norm(dim=-1, keepdim=True).clamp_min(1e-6)  # (B, 2, S, 3)
         last = units[:, -1]
         steps = raw[..., : 3 * bones].reshape(*raw.shape[:2], bones, 3)
+        if c.step_bound:  # a soft bound: small outputs pass, none overrides the seed's direction
+            steps = c.step_bound * torch.tanh(steps / c.step_bound)
         root_steps = raw[..., 3 * bones :] * self.std.view(-1, 3)[self.root]
         if c.detail:  # added after the low-pass, at most detail_bound per unit direction
             per_frame = noise[:, c.noise :].view(len(prior), c.detail, c.future)

@@ -39,7 +39,7 @@ from motionsynth.data.prepare import (
 )
 from motionsynth.evaluation import quality
 from motionsynth.evaluation.classify import ClassifierConfig, Pool, Task, train_batched
-from motionsynth.evaluation.metrics import frame_steps
+from motionsynth.evaluation.metrics import frame_steps, joint_angles
 from motionsynth.evaluation.recogniser import Evaluator, evaluator_of, flat, recall_per_class
 from motionsynth.generation import Synthesizer
 from motionsynth.training.checkpoint import checkpoints, load_checkpoint
@@ -183,7 +183,7 @@ def compare(
     prior = configs[chosen[0]].model.prior
     evaluator = evaluator_of(prepared, train_index, test, "action", prior, p.classifier, cache_dir())
     stages.say(f"      evaluator accuracy on held-out real clips: {evaluator.accuracy:.3f}")
-    real = real_reference(prepared, test, prior)
+    real = real_reference(prepared, test, prior, configs[chosen[0]].model.future)
     scores = {}
     for i, name in enumerate(chosen):
         stages.say(f"[4/5] measuring {i + 1}/{len(chosen)}: {name}")
@@ -347,8 +347,9 @@ def rollout_seeds(index: np.ndarray, count: int) -> np.ndarray:
     return index[np.linspace(0, index.size - 1, min(count, index.size)).astype(int)]
 
 
-def real_reference(prepared: PreparedData, test: np.ndarray, prior: int) -> dict:
-    """Real held-out data's own values of every measure (the denominators of the ratios)."""
+def real_reference(prepared: PreparedData, test: np.ndarray, prior: int, future: int) -> dict:
+    """Real held-out data's own values of every measure (the denominators of the ratios);
+    ``prior`` and ``future``: the models' seed and chunk lengths."""
     out = {}
     rng = np.random.default_rng(0)
     for action, index in action_index(prepared, test).items():
@@ -367,6 +368,9 @@ def real_reference(prepared: PreparedData, test: np.ndarray, prior: int) -> dict
             ),
             "median_frame_step_m": float(np.median(frame_steps(clips))),
             "npss_real_vs_real": quality.npss(segments[order[:half]], segments[order[half:]]),
+            "chunk_locked_share": quality.chunk_locked_share(
+                joint_angles(clips[:, prior:], prepared.skeleton), future, locked_chunks(clips.shape[1] - prior, future)
+            ),
         }
     return out
 
@@ -436,6 +440,12 @@ def _classification_accuracy_score(synthesizer, prepared, train_index, real_clip
     }
 
 
+def locked_chunks(frames: int, future: int) -> int:
+    """Chunks per block of the chunk-locked share: as many as a real window's continuation
+    holds (4 for the paper's 125-frame windows), at least 2."""
+    return max(2, frames // future)
+
+
 def rollout_measures(
     synthesizer: Synthesizer, prepared: PreparedData, index: np.ndarray, seconds: float, samples: int, real: dict
 ) -> dict:
@@ -463,6 +473,9 @@ def rollout_measures(
     late_energy = quality.energy(late, fps)
     skating = quality.skating_ratio(positions[:, c.prior :], fps, skeleton, ground)
     finite = bool(np.isfinite(positions).all() and np.abs(positions).max() < 10.0)
+    locked = quality.chunk_locked_share(
+        joint_angles(positions[:, c.prior :], skeleton), c.future, locked_chunks(window, c.future)
+    )
     return {
         "samples": int(len(seeds)),
         "fps": fps,
@@ -479,6 +492,8 @@ def rollout_measures(
         "npss_25_30s": npss_late,
         "npss_late_over_early": npss_late / max(npss_early, 1e-12),
         "seam_jump_over_real_step": quality.seam_ratio(positions, c.prior, c.future, real["median_frame_step_m"]),
+        "chunk_locked_share": locked,
+        "chunk_locked_over_real": locked / max(real["chunk_locked_share"], 1e-12),
         "frozen": bool(late_energy < 0.1 * real["energy_m_per_s"]),
         "exploding": not finite,
     }

@@ -170,7 +170,7 @@ def check_samples(run: Path, data_path: Path, samples_path: Path, step: int | No
     test, train_index = data.select("test"), data.select("train")
     labels = data.labels["action"]
     evaluator = evaluator_of(data, train_index, test, "action", prior_frames, EVALUATOR, cache_dir())
-    real = real_reference(data, test, prior_frames)
+    real = real_reference(data, test, prior_frames, synthesizer.config.model.future)
     motions, per_action, rollouts = [], {}, {}
     for action in spec.vocab["action"]:
         index = _test_seeds(data, action, SAMPLES_PER_ACTION)

@@ -24,6 +24,7 @@ ROLLOUT_COLUMNS = (
     ("npss_25_30s", "NPSS 25-30 s", None, "{:.3f}"),
     ("npss_late_over_early", "NPSS late / early", lambda v: v <= 1.5, "{:.2f}"),
     ("seam_jump_over_real_step", "seam / real step", None, "{:.2f}"),
+    ("chunk_locked_over_real", "chunk-locked / real", None, "{:.2f}"),
 )
 
 
@@ -95,7 +96,7 @@ def write_markdown(path: Path, board: dict) -> Path:
         real = board["real"][action]
         lines += ["", f"Real {action}: acceleration {real['acceleration_m_per_s2']:.2f} m/s², energy "
                   f"{real['energy_m_per_s']:.3f} m/s, foot-skating ratio {real['foot_skating_ratio']:.3f}, NPSS real vs real "
-                  f"{real['npss_real_vs_real']:.3f}, {real['clips']} clips at {real['fps_median']:.0f} fps.", ""]  # fmt: skip
+                  f"{real['npss_real_vs_real']:.3f}, chunk-locked share {real['chunk_locked_share']:.3f}, {real['clips']} clips at {real['fps_median']:.0f} fps.", ""]  # fmt: skip
         if action in board.get("pictures", {}):
             lines += [f"![{action}]({board['pictures'][action]})", ""]
     write_bytes_atomic(path, "\n".join(lines).encode())
