@@ -74,14 +74,6 @@ def test_blend_and_classification_losses_by_hand():
     assert losses.classification_accuracy(logits, control, fields) == 0.5
 
 
-def test_reconstruction_loss_by_hand_counts_only_the_masked_samples():
-    real = torch.zeros(3, 2, 2)
-    generated = torch.tensor([[[1.0, 2], [3, 0]], [[100.0, 0], [0, 0]], [[0.0, 1], [0, 1]]])
-    mask = torch.tensor([True, False, True])
-    assert losses.reconstruction_loss(generated, real, mask).item() == pytest.approx(((3 + 3) / 2 + 2 / 2) / 2)
-    assert losses.reconstruction_loss(generated, real, torch.zeros(3, dtype=torch.bool)).item() == 0.0
-
-
 def test_attention_with_zero_gamma_is_the_identity():
     block = SelfAttention1d(16, reduction=4)
     x = torch.randn(3, 16, 10)

@@ -15,10 +15,8 @@ def rollout(
     steps: int,
     noise: Callable[[int], torch.Tensor | None] | None = None,
     correct: Callable[[torch.Tensor], torch.Tensor] | None = None,
-    keep: int | None = None,
 ) -> torch.Tensor:
-    """Continue ``seed`` (B, P, C) for ``steps`` generator calls; returns (B, steps * F, C), or
-    (B, steps * keep, C) when only the first ``keep`` frames of each call are kept.
+    """Continue ``seed`` (B, P, C) for ``steps`` generator calls; returns (B, steps * F, C).
 
     Each call's input is the last P frames so far (seed, then generated), so a rollout equals
     the same calls made one at a time. ``control`` is (B, Y), or (B, steps, Y) for a control
@@ -32,7 +30,6 @@ def rollout(
         now = control[:, step] if control.dim() == 3 else control
         future = generator(history[:, -prior_frames:], now, None if noise is None else noise(step))
         future = future if correct is None else correct(future)
-        future = future if keep is None else future[:, :keep]
         pieces.append(future)
         history = torch.cat([history[:, -prior_frames:], future], dim=1)
     return torch.cat(pieces, dim=1)
@@ -42,25 +39,14 @@ class Rollout(nn.Module):
     """A generator rolled out for ``steps`` calls as one module, so that one forward covers
     every chunk (what DistributedDataParallel needs to average the gradients of all of them).
 
-    ``forward(seed (B, P, C), control (B, Y), noise (B, steps, N) or None) -> (B, steps * F, C)``;
-    ``forward(..., keep=K)`` keeps the first K frames of each call and makes as many calls as
-    the same number of frames needs (noise then (B, calls, N)).
+    ``forward(seed (B, P, C), control (B, Y), noise (B, steps, N) or None) -> (B, steps * F, C)``.
     """
 
     def __init__(self, generator: nn.Module, steps: int) -> None:
         super().__init__()
         self.generator, self.steps = generator, steps
 
-    def forward(
-        self, seed: torch.Tensor, control: torch.Tensor, noise: torch.Tensor | None = None, keep: int | None = None
-    ) -> torch.Tensor:
-        frames = self.steps * self.generator.config.future
-        calls = self.steps if keep is None else -(-frames // keep)
-        out = rollout(
-            self.generator, seed, control, calls, None if noise is None else (lambda step: noise[:, step]), keep=keep
+    def forward(self, seed: torch.Tensor, control: torch.Tensor, noise: torch.Tensor | None = None) -> torch.Tensor:
+        return rollout(
+            self.generator, seed, control, self.steps, None if noise is None else (lambda step: noise[:, step])
         )
-        return out[:, :frames]
-
-    def calls(self, keep: int | None) -> int:
-        """Generator calls of one forward that keeps ``keep`` frames of each (None: all)."""
-        return self.steps if keep is None else -(-self.steps * self.generator.config.future // keep)

@@ -32,9 +32,6 @@ class LossConfig:
     skeleton: float = 1.0
     blend: float = 1.0
     classification: float = 1.0
-    reconstruction: float = (
-        0.0  # rollout trainer: L1 of the first chunk after a real seed against the real one (0 = off)
-    )
     skeleton_form: str = "length"  # "length" (default: docs/deviations.md), "relative", or "vector" (Eq. 9 literally)
     blend_form: str = "position"  # "position" (Eq. 10) or "velocity" (first frame vs the seed's constant-velocity step)
 
@@ -45,7 +42,7 @@ class LossConfig:
             )
         if self.blend_form not in ("position", "velocity"):
             raise ConfigError(f"loss.blend_form must be 'position' or 'velocity', got {self.blend_form!r}")
-        if min(self.gradient_penalty, self.skeleton, self.blend, self.classification, self.reconstruction) < 0:
+        if min(self.gradient_penalty, self.skeleton, self.blend, self.classification) < 0:
             raise ConfigError("loss weights must not be negative")
 
 
@@ -74,10 +71,6 @@ class TrainConfig:
     rollout_chunks: int = 4  # rollout: generator calls per training sequence (25 + 4 x 25 = 125 frames)
     replay: float = 0.5  # rollout: share of generator seeds taken from the generator's own earlier rollouts
     mirror: float = 0.5  # rollout: share of real training sequences mirrored left/right
-    keep_min: int = 0  # rollout: keep a random keep_min..future frames of each training call (varied seams); 0 = all
-    classify: str = (
-        "chunks"  # rollout: the classifier (Eq. 11) sees each "chunks" or 25-frame windows "shifted" across the seams
-    )
 
     def __post_init__(self) -> None:
         for name in (
@@ -100,10 +93,6 @@ class TrainConfig:
             raise ConfigError(f"train.algorithm must be 'paper' or 'rollout', got {self.algorithm!r}")
         if self.max_seconds < 0 or self.rollout_chunks < 1:
             raise ConfigError("train.max_seconds must not be negative and train.rollout_chunks must be at least 1")
-        if self.keep_min < 0:
-            raise ConfigError(f"train.keep_min must be 0 (off) or a number of frames, got {self.keep_min}")
-        if self.classify not in ("chunks", "shifted"):
-            raise ConfigError(f"train.classify must be 'chunks' or 'shifted', got {self.classify!r}")
         for name in ("replay", "mirror"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ConfigError(f"train.{name} must be in [0, 1], got {getattr(self, name)}")

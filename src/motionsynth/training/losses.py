@@ -94,13 +94,6 @@ def blend_loss(prior: torch.Tensor, future: torch.Tensor, form: str = "position"
     return (target - future[:, 0]).pow(2).sum(dim=-1).mean()
 
 
-def reconstruction_loss(generated: torch.Tensor, real: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-    """L1 between generated and real frames (B, T, C), summed over channels and averaged over
-    frames and the samples where ``mask`` (B,) is true; 0 when none is."""
-    per_sample = (generated - real).abs().sum(dim=-1).mean(dim=1)
-    return (per_sample * mask).sum() / mask.sum().clamp_min(1)
-
-
 def classification_loss(logits: torch.Tensor, control: torch.Tensor, fields: Mapping[str, slice]) -> torch.Tensor:
     """Eq. 11: cross-entropy of the control label, summed over the control vector's fields."""
     check_shape("logits", logits, tuple(control.shape))

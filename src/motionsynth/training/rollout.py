@@ -12,17 +12,7 @@ Differences from Algorithm 1 (training/trainers.py, kept as the paper's):
   which is where long rollouts drift (exposure bias; acLSTM and MotionVAE train on their
   own outputs for the same reason);
 - real sequences are mirrored left/right with probability ``train.mirror``;
-- with ``loss.reconstruction`` > 0, the first chunk after a real seed is also pulled towards
-  the real continuation by an L1 term (the conditional GAN's adversarial + L1 of pix2pix,
-  Isola et al. 2017), so the continuation must follow its seed;
-- with ``train.keep_min``, each rollout keeps only a random number of frames (keep_min to 25,
-  the same for the batch) of every generator call before the next call continues from them, so
-  seams fall at varied frames and a seed may end in the middle of what a call began: a
-  continuation that makes the same excursion in every call and returns for the seam is cut
-  short and judged by the critic;
-- the classifier (Eq. 11) is applied to every 25-frame chunk, or (``train.classify =
-  "shifted"``) to as many 25-frame windows that start at a random frame of the seed, so that
-  they straddle the seams and a gesture repeated in every chunk earns nothing.
+- the classifier (Eq. 11) is applied to every 25-frame chunk.
 Bone lengths need no loss: the kinematic generator cannot change them.
 """
 
@@ -88,17 +78,16 @@ class RolloutTrainer(AdversarialTrainer):
                 prior, future = both[:, : prior.shape[1]], both[:, prior.shape[1] :]
         return prior, future, control
 
-    def _seeds(self, prior: torch.Tensor, control: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Real seeds with a share replaced by ends of earlier rollouts (and their controls),
-        and which of them stayed real (B,) bool."""
+    def _seeds(self, prior: torch.Tensor, control: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Real seeds with a share replaced by ends of earlier rollouts (and their controls)."""
         share = self.config.train.replay
         if not share or self.replay_seeds is None:
-            return prior, control, torch.ones(len(prior), dtype=torch.bool, device=prior.device)
+            return prior, control
         take = torch.rand(len(prior), generator=self.random).to(prior.device) < share
         pick = torch.randint(0, len(self.replay_seeds), (len(prior),), generator=self.random).to(prior.device)
         seeds = torch.where(take[:, None, None], self.replay_seeds[pick], prior)
         controls = torch.where(take[:, None], self.replay_controls[pick], control)
-        return seeds, controls, ~take
+        return seeds, controls
 
     def _remember(self, fake: torch.Tensor, control: torch.Tensor) -> None:
         ends, controls = fake[:, -self.config.model.prior :].detach(), control.detach()
@@ -109,25 +98,16 @@ class RolloutTrainer(AdversarialTrainer):
             self.replay_seeds = torch.cat([ends, self.replay_seeds])[:keep]
             self.replay_controls = torch.cat([controls, self.replay_controls])[:keep]
 
-    def _keep(self) -> int | None:
-        """Frames kept of each generator call in this rollout: all (None), or with
-        ``train.keep_min`` a random number from keep_min to the chunk length (the same for the batch)."""
-        low, f = self.config.train.keep_min, self.config.model.future
-        if not low or low >= f:
-            return None
-        return int(torch.randint(low, f + 1, (1,), generator=self.random))
-
     def _rollout(self, rolled, seeds: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
-        keep = self._keep()
-        noise = [self._noise(len(seeds)) for _ in range(self.rollout.calls(keep))]
-        noise = None if noise[0] is None else torch.stack(noise, dim=1)
-        return rolled(seeds, control, noise) if keep is None else rolled(seeds, control, noise, keep=keep)
+        chunks = self.config.train.rollout_chunks
+        noise = [self._noise(len(seeds)) for _ in range(chunks)]
+        return rolled(seeds, control, None if noise[0] is None else torch.stack(noise, dim=1))
 
     # --- steps --------------------------------------------------------------------------
 
     def critic_step(self, iteration: int, norms: bool) -> dict:
         prior, future, real_control = self._real()
-        seeds, control, _ = self._seeds(prior, real_control)
+        seeds, control = self._seeds(prior, real_control)
         with torch.no_grad():
             fake = self._rollout(self.rollout, seeds, control)
         real, generated = torch.cat([prior, future], 1), torch.cat([seeds, fake], 1)
@@ -150,14 +130,6 @@ class RolloutTrainer(AdversarialTrainer):
         chunks = frames.reshape(-1, f, frames.shape[-1])
         return chunks, control.repeat_interleave(frames.shape[1] // f, dim=0)
 
-    def _classified(self, seeds: torch.Tensor, fake: torch.Tensor) -> torch.Tensor:
-        """The generated frames the classifier judges: the rollout itself, or as many frames
-        from a random start within the seed (the same for the batch)."""
-        if self.config.train.classify == "chunks":
-            return fake
-        start = int(torch.randint(1, seeds.shape[1] + 1, (1,), generator=self.random))
-        return torch.cat([seeds, fake], 1)[:, start : start + fake.shape[1]]
-
     def classifier_step(self, iteration: int, norms: bool) -> dict:
         _, future, control = self._real()
         chunks, labels = self._chunks(future, control)
@@ -171,20 +143,16 @@ class RolloutTrainer(AdversarialTrainer):
         totals: dict[str, float] = defaultdict(float)
         try:
             for g in range(t.n_generator):
-                prior, future, control = self._real()
-                seeds, control, real_seed = self._seeds(prior, control)
+                prior, _, control = self._real()
+                seeds, control = self._seeds(prior, control)
                 fake = self._rollout(self.wrapped["rollout"], seeds, control)
-                chunks, labels = self._chunks(self._classified(seeds, fake), control)
+                chunks, labels = self._chunks(fake, control)
                 terms = {
                     "adversarial": losses.generator_adversarial_loss(critic(torch.cat([seeds, fake], 1), control)),
                     "blend": losses.blend_loss(seeds, fake, w.blend_form),
                     "classification": losses.classification_loss(classifier(chunks), labels, self.fields),
                 }
                 weights = {"adversarial": 1.0, "blend": w.blend, "classification": w.classification}
-                if w.reconstruction:
-                    f = self.config.model.future
-                    terms["reconstruction"] = losses.reconstruction_loss(fake[:, :f], future[:, :f], real_seed)
-                    weights["reconstruction"] = w.reconstruction
                 loss = sum(weights[k] * _finite(v, f"generator {k}", iteration) for k, v in terms.items())
                 self.optimisers["generator"].zero_grad(set_to_none=True)
                 loss.backward()
