@@ -154,6 +154,13 @@ def test_short_clips_with_a_window_and_seed_of_their_own(tmp_path):
         )
         assert (config["model"]["prior"], config["model"]["future"], config["train"]["rollout_chunks"]) == (10, 10, 3)
     assert set(json.loads((out / "scoreboard.json").read_text())["models"]["improved"]["rollouts"]) == set("abcde")
+    # a continuation of one chunk holds no block of the chunk-locked share: reported as absent, not a crash
+    result = cli("compare", "--preset", "smoke", "--models", "improved", "--data", str(tmp_path / "mine.npz"),
+                 "--window", "40", "--seed-frames", "20", "--pad", "hold", "--out", str(tmp_path / "one"))  # fmt: skip
+    assert result.returncode == 0, result.stderr[-2000:]
+    board = json.loads((tmp_path / "one" / "scoreboard.json").read_text())
+    assert board["real"]["a"]["chunk_locked_share"] is None
+    assert board["models"]["improved"]["rollouts"]["a"]["chunk_locked_over_real"] is None
     result = cli("compare", "--preset", "smoke", "--data", str(tmp_path / "mine.npz"), "--window", "30",
                  "--seed-frames", "20", "--out", str(tmp_path / "d"))  # fmt: skip
     assert result.returncode == 2 and "at least twice the seed" in result.stderr and not (tmp_path / "d").exists()

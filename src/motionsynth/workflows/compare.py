@@ -368,10 +368,12 @@ def real_reference(prepared: PreparedData, test: np.ndarray, prior: int, future:
             ),
             "median_frame_step_m": float(np.median(frame_steps(clips))),
             "npss_real_vs_real": quality.npss(segments[order[:half]], segments[order[half:]]),
-            "chunk_locked_share": quality.chunk_locked_share(
-                joint_angles(clips[:, prior:], prepared.skeleton), future, locked_chunks(clips.shape[1] - prior, future)
-            ),
         }
+        chunks = (clips.shape[1] - prior) // future  # a block of the chunk-locked share: one real continuation
+        out[action].update(chunk_locked_chunks=None, chunk_locked_share=None)  # a block needs 2 chunks
+        if chunks >= 2:
+            share = quality.chunk_locked_share(joint_angles(clips[:, prior:], prepared.skeleton), future, chunks)
+            out[action].update(chunk_locked_chunks=chunks, chunk_locked_share=share)
     return out
 
 
@@ -440,12 +442,6 @@ def _classification_accuracy_score(synthesizer, prepared, train_index, real_clip
     }
 
 
-def locked_chunks(frames: int, future: int) -> int:
-    """Chunks per block of the chunk-locked share: as many as a real window's continuation
-    holds (4 for the paper's 125-frame windows), at least 2."""
-    return max(2, frames // future)
-
-
 def rollout_measures(
     synthesizer: Synthesizer, prepared: PreparedData, index: np.ndarray, seconds: float, samples: int, real: dict
 ) -> dict:
@@ -473,9 +469,11 @@ def rollout_measures(
     late_energy = quality.energy(late, fps)
     skating = quality.skating_ratio(positions[:, c.prior :], fps, skeleton, ground)
     finite = bool(np.isfinite(positions).all() and np.abs(positions).max() < 10.0)
-    locked = quality.chunk_locked_share(
-        joint_angles(positions[:, c.prior :], skeleton), c.future, locked_chunks(window, c.future)
-    )
+    chunks = real["chunk_locked_chunks"]  # blocks as long as the real reference's (None: windows too short)
+    generated = positions[:, c.prior :]
+    locked = None
+    if chunks is not None and generated.shape[1] >= chunks * c.future:
+        locked = quality.chunk_locked_share(joint_angles(generated, skeleton), c.future, chunks)
     return {
         "samples": int(len(seeds)),
         "fps": fps,
@@ -493,7 +491,7 @@ def rollout_measures(
         "npss_late_over_early": npss_late / max(npss_early, 1e-12),
         "seam_jump_over_real_step": quality.seam_ratio(positions, c.prior, c.future, real["median_frame_step_m"]),
         "chunk_locked_share": locked,
-        "chunk_locked_over_real": locked / max(real["chunk_locked_share"], 1e-12),
+        "chunk_locked_over_real": None if locked is None else locked / max(real["chunk_locked_share"], 1e-12),
         "frozen": bool(late_energy < 0.1 * real["energy_m_per_s"]),
         "exploding": not finite,
     }

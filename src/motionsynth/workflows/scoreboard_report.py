@@ -34,6 +34,10 @@ def _mark(test, value) -> str:
     return " ✓" if test(value) else " ✗"
 
 
+def _number(value) -> str:
+    return "-" if value is None else f"{value:.3f}"
+
+
 def _set_row(name: str, scores: dict) -> list[str]:
     s = scores["short_horizon"]
     values = {
@@ -91,12 +95,14 @@ def write_markdown(path: Path, board: dict) -> Path:
                   "|" + "---|" * (3 + len(ROLLOUT_COLUMNS))]  # fmt: skip
         for name, s in models.items():
             r = s["rollouts"][action]
-            cells = [fmt.format(r[k]) + _mark(test, r[k]) for k, _, test, fmt in ROLLOUT_COLUMNS]
+            cells = [
+                "-" if r[k] is None else fmt.format(r[k]) + _mark(test, r[k]) for k, _, test, fmt in ROLLOUT_COLUMNS
+            ]
             lines.append(f"| {name} | " + " | ".join(cells) + f" | {r['frozen']} | {r['exploding']} |")
         real = board["real"][action]
         lines += ["", f"Real {action}: acceleration {real['acceleration_m_per_s2']:.2f} m/s², energy "
                   f"{real['energy_m_per_s']:.3f} m/s, foot-skating ratio {real['foot_skating_ratio']:.3f}, NPSS real vs real "
-                  f"{real['npss_real_vs_real']:.3f}, chunk-locked share {real['chunk_locked_share']:.3f}, {real['clips']} clips at {real['fps_median']:.0f} fps.", ""]  # fmt: skip
+                  f"{real['npss_real_vs_real']:.3f}, chunk-locked share {_number(real['chunk_locked_share'])}, {real['clips']} clips at {real['fps_median']:.0f} fps.", ""]  # fmt: skip
         if action in board.get("pictures", {}):
             lines += [f"![{action}]({board['pictures'][action]})", ""]
     write_bytes_atomic(path, "\n".join(lines).encode())
