@@ -112,10 +112,11 @@ def test_walking_speed_ranks_sad_neutral_happy_angry(library):
     assert median["sad"] < median["neutral"] < min(median["happy"], median["angry"]), median
 
 
-# measured 2026-12-15 on the default library (docs/synthetic.md): action 0.845, affect 0.475 (the
-# first, easy library: 0.9999 and 0.752, outside the band; the library before its long tail of
-# ways: 0.949 and 0.494, outside the action band too)
-BAND = {"action": (0.82, 0.875), "affect": (0.42, 0.58)}
+# measured 2026-12-18 on the default library (docs/synthetic.md): action 0.831, affect 0.483 (the
+# library before throws that start with a pick-up: 0.845 and 0.475; the first, easy library: 0.9999
+# and 0.752, outside the band; the library before its long tail of ways: 0.949 and 0.494, outside
+# the action band too)
+BAND = {"action": (0.80, 0.87), "affect": (0.42, 0.58)}
 
 
 def window_features(p):

@@ -73,8 +73,8 @@ def subject_ids(count: int, rng: np.random.Generator) -> list[str]:
 KNOCK_WAYS = {"knuckles": 0.45, "fist": 0.15, "palm": 0.15, "low": 0.15, "frame": 0.1}
 LIFT_FROM = {"floor": 0.4, "chair": 0.3, "table": 0.3}
 LIFTS = {"squat": 0.45, "stoop": 0.3, "side": 0.25}
-THROWS = {"overarm": 0.3, "sidearm": 0.12, "underarm": 0.12, "dart": 0.12, "chest": 0.1, "throw-in": 0.08,
-          "toss": 0.08, "backhand": 0.08}  # fmt: skip
+THROWS = {"overarm": 0.39, "sidearm": 0.12, "underarm": 0.12, "dart": 0.07, "chest": 0.1, "throw-in": 0.08,
+          "toss": 0.04, "backhand": 0.08}  # fmt: skip
 
 
 def habits(rng: np.random.Generator) -> dict:
@@ -96,6 +96,7 @@ def habits(rng: np.random.Generator) -> dict:
         "knock_height": float(rng.uniform(70, 110)),
         "shoulder": float(np.radians(rng.normal(0.0, 15.0))),
         "elbow": float(np.radians(rng.normal(0.0, 18.0))),
+        "pickup": float(rng.uniform(0.0, 0.6)),  # how often a throw starts by picking the ball up
     }
 
 

@@ -75,8 +75,8 @@ def arm_action(
     k = affect_intensity(subject, rng)
     style = intensity(affect, k)
     rest = _rest_values(subject)
-    tempo = style.tempo * subject.speed_style * rng.lognormal(0.0, 0.2)
-    amplitude = style.amplitude * subject.amplitude_style * rng.lognormal(0.0, 0.12)
+    tempo = style.tempo * subject.speed_style * rng.lognormal(0.0, 0.35)
+    amplitude = style.amplitude * subject.amplitude_style * rng.lognormal(0.0, 0.2)
     dominant = subject.handedness
     hand = dominant if rng.random() < (0.9 if action == "throw" else 0.65) else _other(dominant)
     variant: dict = {"hand": hand, "affect_intensity": round(k, 3)}
@@ -85,12 +85,13 @@ def arm_action(
     timed = _via_points(timed, rest, rng)
     keys = [Key(0.0, rng.uniform(0.3, 0.6), {})]
     still = _frames(keys, fps)  # the recording starts (and ends) with this long a still rest
-    keys += _idle(rest, subject, rng, rng.uniform(0.3, 2.5))
+    idle = {"knock": 2.5, "lift": 3.2, "throw": 1.8}[action]
+    keys += _idle(rest, subject, rng, rng.uniform(0.3, idle))
     start = _frames(keys, fps)
     keys += timed
     end = _frames(keys, fps)
     keys += [Key(0.8 / tempo, 0.0, dict(rest))]
-    keys += _idle(rest, subject, rng, rng.uniform(0.3, 2.5))
+    keys += _idle(rest, subject, rng, rng.uniform(0.3, idle))
     keys += [Key(0.0, rng.uniform(0.3, 0.6), {})]
     frames_rest = {n: np.array([v]) for n, v in rest.items()}
     pose, times = warp_with_times(animate(keys, frames_rest, fps, style.abrupt), rng)
@@ -280,23 +281,54 @@ def _knock(
     return keys + [Key(0.0, rng.uniform(0.1, 0.5), {})]
 
 
-def _lift(rest: dict, d: str, affect: str, k: float, rng: np.random.Generator, habit: dict, variant: dict) -> list[Key]:
-    source = rng.choice(list(LIFT_FROM), p=habit["lift"])
-    way = str(rng.choice(list(LIFTS), p=habit["lift_way"]))
-    depth = {"floor": rng.uniform(0.8, 1.0), "chair": rng.uniform(0.45, 0.65), "table": rng.uniform(0.12, 0.3)}[source]
-    hands = d if way == "side" or rng.random() >= habit["two_hands"] else "lr"
-    overhead = rng.random() < habit["overhead"]
-    variant.update(kind=way, source=source, overhead=bool(overhead), hand="both" if hands == "lr" else d)
-    # squat: knees and hips; stoop: the back, knees nearly straight; side: one hand, turned and bent sideways
-    lean, hip, knee = {"squat": (62, 38, 65), "stoop": (80, 50, 15), "side": (45, 30, 45)}[way]
+# how a body bends to take something from below: squat (knees and hips), stoop (the back, knees
+# nearly straight) or from the side (one hand, turned and bent sideways): lean, hip and knee, degrees
+BENDS = {"squat": (62, 38, 65), "stoop": (80, 50, 15), "side": (45, 30, 45)}
+DEPTHS = {"floor": (0.8, 1.0), "chair": (0.45, 0.65), "table": (0.12, 0.3)}  # share of the deepest bend
+
+
+def _bend_down(rest: dict, way: str, depth: float, hands: str, rng: np.random.Generator) -> dict:
+    """The pose that reaches ``hands`` down to something ``depth`` of the way to the floor."""
+    lean, hip, knee = BENDS[way]
     down = {"lean": rest["lean"] + lean * depth * RAD, "head": rest["head"] - 10 * depth * RAD}
     for s in "lr":
         down[f"hip_flex_{s}"] = hip * depth * RAD
         down[f"knee_{s}"] = rest[f"knee_{s}"] + knee * depth * rng.uniform(0.7, 1.2) * RAD
-    reach = (10 + (1 - depth) * 45) * RAD
     for s in hands:
-        down[f"sh_flex_{s}"] = reach
+        down[f"sh_flex_{s}"] = (10 + (1 - depth) * 45) * RAD
         down[f"elbow_{s}"] = rng.uniform(5, 25) * RAD
+    return down
+
+
+def _pick_up(rest: dict, hands: str, rng: np.random.Generator, habit: dict, variant: dict) -> list[Key]:
+    """Bending to pick the ball up from the floor, a chair or a table and standing up with it at
+    the chest, as a lift begins: some people throw what they have just picked up."""
+    source = str(rng.choice(list(LIFT_FROM), p=habit["lift"]))
+    way = str(rng.choice(list(LIFTS), p=habit["lift_way"]))
+    down = _bend_down(rest, way, rng.uniform(*DEPTHS[source]), hands, rng)
+    up = {"lean": rest["lean"] + rng.uniform(0, 5) * RAD, "head": rest["head"]}
+    for s in "lr":
+        up[f"hip_flex_{s}"] = 2 * RAD
+        up[f"knee_{s}"] = rest[f"knee_{s}"] + 2 * RAD
+    for s in hands:
+        up[f"sh_flex_{s}"] = rng.uniform(20, 45) * RAD
+        up[f"elbow_{s}"] = rng.uniform(70, 100) * RAD
+    variant["pickup"] = source
+    return [
+        Key(rng.uniform(0.8, 1.2), rng.uniform(0.2, 0.5), down),
+        Key(rng.uniform(0.8, 1.2), rng.uniform(0.1, 0.4), up),
+    ]
+
+
+def _lift(rest: dict, d: str, affect: str, k: float, rng: np.random.Generator, habit: dict, variant: dict) -> list[Key]:
+    source = rng.choice(list(LIFT_FROM), p=habit["lift"])
+    way = str(rng.choice(list(LIFTS), p=habit["lift_way"]))
+    depth = rng.uniform(*DEPTHS[source])
+    hands = d if way == "side" or rng.random() >= habit["two_hands"] else "lr"
+    overhead = rng.random() < habit["overhead"]
+    variant.update(kind=way, source=source, overhead=bool(overhead), hand="both" if hands == "lr" else d)
+    down = _bend_down(rest, way, depth, hands, rng)
+    reach = down[f"sh_flex_{hands[0]}"]
     if way == "side":
         down |= {"twist": -_sign(d) * rng.uniform(25, 45) * RAD, "side": -_sign(d) * rng.uniform(10, 20) * RAD,
                  f"sh_abd_{d}": rng.uniform(20, 40) * RAD}  # fmt: skip
@@ -394,11 +426,14 @@ def _throw(
         release = {f"sh_flex_{d}": rng.uniform(70, 100) * RAD, f"elbow_{d}": rng.uniform(10, 20) * RAD, "lean": rest["lean"] + 5 * RAD,
                    "knee_l": rest["knee_l"], "knee_r": rest["knee_r"], "hip_flex_l": 0.0, "hip_flex_r": 0.0}  # fmt: skip
         follow = {f"sh_flex_{d}": (100 + 25 * f) * RAD, "lean": rest["lean"]}
-    return [
+    keys = [
         Key(rng.uniform(0.7, 1.1), rng.uniform(0.1, 0.35), wind),
         Key(rng.uniform(0.18, 0.28), 0.05, release),
         Key(rng.uniform(0.25, 0.4), rng.uniform(0.3, 0.7), follow),
     ]
+    if rng.random() < habit["pickup"]:
+        keys = _pick_up(rest, "lr" if kind in ("chest", "throw-in") else d, rng, habit, variant) + keys
+    return keys
 
 
 __all__ = ["KNOCK_WAYS", "LIFTS", "LIFT_FROM", "THROWS", "affect_intensity", "arm_action", "intensity"]
