@@ -19,7 +19,7 @@ HERE = Path(__file__).resolve().parent
 
 WANTED = [  # (action, variant kind) rows of the picture, in order
     ("knock", "knuckles"), ("knock", "low"), ("lift", "squat"), ("lift", "side"),
-    ("throw", "overarm"), ("throw", "underarm"), ("throw", "dart"), ("throw", "throw-in"),
+    ("throw", "overarm"), ("throw", "underarm"), ("throw", "dart"), ("throw", "throw-in"), ("throw", "picked up"),
 ]  # fmt: skip
 
 
@@ -31,7 +31,8 @@ def _variants(spec: SyntheticSpec) -> list:
             if item[2] == "walk" or item[3] not in ("neutral", "happy"):
                 continue
             motion = make_recording(spec, *item)
-            key = (item[2], motion.metadata["variant"]["kind"])
+            variant = motion.metadata["variant"]
+            key = (item[2], "picked up" if variant.get("pickup") else variant["kind"])
             if key in WANTED and key not in found:
                 found[key] = motion
         if len(found) == len(WANTED):
@@ -68,7 +69,8 @@ def main() -> None:
         v = m.metadata["variant"]
         hand = {"l": "left hand", "r": "right hand", "both": "both hands"}[v["hand"]]
         cut = _action_span(m)
-        title = f"SYNTHETIC: {m.subject} {m.labels['action']} {m.labels['affect']}, {v['kind']}, {hand} ({cut.duration:.1f} s of {m.duration:.1f} s)"
+        kind = v["kind"] + (f" after picking the ball up from the {v['pickup']}" if v.get("pickup") else "")
+        title = f"SYNTHETIC: {m.subject} {m.labels['action']} {m.labels['affect']}, {kind}, {hand} ({cut.duration:.1f} s of {m.duration:.1f} s)"
         rows.append((cut, title))
     out = pose_strip(
         [canonicalise(m) for m, _ in rows], HERE / "images" / "library.png", poses=12, titles=[t for _, t in rows]
