@@ -300,19 +300,26 @@ def _bend_down(rest: dict, way: str, depth: float, hands: str, rng: np.random.Ge
     return down
 
 
+def _at_chest(rest: dict, hands: str, rng: np.random.Generator, flex: tuple, elbow: tuple) -> dict:
+    """Standing up again with ``hands`` holding something at the chest (shoulder flexion and
+    elbow ranges in degrees)."""
+    pose = {"lean": rest["lean"] + rng.uniform(0, 5) * RAD, "head": rest["head"]}
+    for s in "lr":
+        pose[f"hip_flex_{s}"] = 2 * RAD
+        pose[f"knee_{s}"] = rest[f"knee_{s}"] + 2 * RAD
+    for s in hands:
+        pose[f"sh_flex_{s}"] = rng.uniform(*flex) * RAD
+        pose[f"elbow_{s}"] = rng.uniform(*elbow) * RAD
+    return pose
+
+
 def _pick_up(rest: dict, hands: str, rng: np.random.Generator, habit: dict, variant: dict) -> list[Key]:
     """Bending to pick the ball up from the floor, a chair or a table and standing up with it at
     the chest, as a lift begins: some people throw what they have just picked up."""
     source = str(rng.choice(list(LIFT_FROM), p=habit["lift"]))
     way = str(rng.choice(list(LIFTS), p=habit["lift_way"]))
     down = _bend_down(rest, way, rng.uniform(*DEPTHS[source]), hands, rng)
-    up = {"lean": rest["lean"] + rng.uniform(0, 5) * RAD, "head": rest["head"]}
-    for s in "lr":
-        up[f"hip_flex_{s}"] = 2 * RAD
-        up[f"knee_{s}"] = rest[f"knee_{s}"] + 2 * RAD
-    for s in hands:
-        up[f"sh_flex_{s}"] = rng.uniform(20, 45) * RAD
-        up[f"elbow_{s}"] = rng.uniform(70, 100) * RAD
+    up = _at_chest(rest, hands, rng, (20, 45), (70, 100))
     variant["pickup"] = source
     return [
         Key(rng.uniform(0.8, 1.2), rng.uniform(0.2, 0.5), down),
@@ -335,13 +342,7 @@ def _lift(rest: dict, d: str, affect: str, k: float, rng: np.random.Generator, h
     for s in set("lr") - set(hands):  # the free hand steadies itself on the thigh
         down[f"sh_flex_{s}"] = 0.6 * reach
         down[f"elbow_{s}"] = rng.uniform(15, 40) * RAD
-    carry = {"lean": rest["lean"] + rng.uniform(0, 5) * RAD, "head": rest["head"]}
-    for s in "lr":
-        carry[f"hip_flex_{s}"] = 2 * RAD
-        carry[f"knee_{s}"] = rest[f"knee_{s}"] + 2 * RAD
-    for s in hands:
-        carry[f"sh_flex_{s}"] = rng.uniform(25, 50) * RAD
-        carry[f"elbow_{s}"] = rng.uniform(75, 105) * RAD
+    carry = _at_chest(rest, hands, rng, (25, 50), (75, 105))
     for s in set("lr") - set(hands):
         carry[f"sh_flex_{s}"] = rest[f"sh_flex_{s}"]
         carry[f"elbow_{s}"] = rest[f"elbow_{s}"]
