@@ -118,6 +118,37 @@ def test_step_bound_keeps_every_direction_within_its_angle_of_the_seed():
         ModelConfig(kind="kinematic", step_bound=-1.0)
 
 
+def _bent(bound_first: bool, scale: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """A smoothed, bounded generator with large random output weights: its seed's last bone
+    directions and its output's, (4, T, 14, 3) unit vectors."""
+    seed = torch.randn(4, 25, 45) * 0.3
+    torch.manual_seed(5)
+    config = ModelConfig(kind="kinematic", hidden=16, latent=16, noise=4, step_bound=0.3, smoothing=2.0,
+                         bound_first=bound_first)  # fmt: skip
+    g = KinematicGenerator(config)
+    g.set_normaliser(torch.zeros(45), torch.ones(45))
+    with torch.no_grad():
+        g.decoder_out[-1].weight.normal_(0, scale)
+        out = g(seed, torch.eye(4), torch.randn(4, 4))
+    units = [v / v.norm(dim=-1, keepdim=True) for v in (g.bone_vectors(seed.view(4, 25, 15, 3)[:, -1:]),
+                                                        g.bone_vectors(out.view(4, 25, 15, 3)))]  # fmt: skip
+    return units[0], units[1]
+
+
+def test_bound_first_keeps_the_bound_and_no_turn_gets_sharper_with_larger_outputs():
+    limit = np.degrees(np.arcsin(0.3 * np.sqrt(3)))
+    sharpest = {}
+    for bound_first in (False, True):
+        for scale in (0.5, 10.0):
+            last, now = _bent(bound_first, scale)
+            turn = torch.rad2deg(torch.arccos((now * last).sum(-1).clamp(-1, 1))).max()
+            assert turn <= limit + 1e-3  # a Gaussian average of bounded outputs stays bounded
+            sharpest[bound_first, scale] = float((now[:, 2:] - 2 * now[:, 1:-1] + now[:, :-2]).norm(dim=-1).max())
+    # after the low-pass, a saturating tanh turns smooth outputs into near-steps: sharper as they grow
+    assert sharpest[False, 10.0] > 5 * sharpest[True, 10.0]
+    assert sharpest[True, 10.0] < 1.2 * sharpest[True, 0.5]  # before it, the low-pass caps the sharpness
+
+
 def test_sequence_critic_scores_any_length_per_sample():
     critic = SequenceCritic(ModelConfig(critic_hidden=8))
     control = torch.eye(4)[[0, 1, 2]]
@@ -244,3 +275,32 @@ def test_mirroring_swaps_sides_and_twice_gives_the_motion_back(prepared):
     metres, mirrored = trainer._metres(frames), trainer._metres(once)
     left, right = BML15.index("left_wrist"), BML15.index("right_wrist")
     assert torch.allclose(mirrored[..., left, 1], -metres[..., right, 1], atol=1e-4)
+
+
+def test_seam_ramp_starts_every_chunk_at_the_seeds_velocity_and_leaves_later_frames_alone():
+    seed = torch.randn(3, 25, 45) * 0.3
+
+    def generated(ramp):
+        torch.manual_seed(7)
+        g = KinematicGenerator(ModelConfig(kind="kinematic", hidden=16, latent=16, noise=4, smoothing=2.0,
+                                           step_bound=0.5, seam_ramp=ramp))  # fmt: skip
+        g.set_normaliser(torch.zeros(45), torch.ones(45))
+        with torch.no_grad():
+            g.decoder_out[-1].weight.normal_(0, 0.5)
+            return g, g(seed, torch.eye(4)[:3], torch.randn(3, 4)).view(3, 25, 15, 3)
+
+    g, plain = generated(0)
+    _, ramped = generated(8)
+    joints = seed.view(3, 25, 15, 3)
+    pelvis = g.root
+    assert torch.allclose(ramped[:, 0, pelvis], 2 * joints[:, -1, pelvis] - joints[:, -2, pelvis], atol=1e-5)
+    units = g.bone_vectors(joints[:, -2:]) / g.bone_vectors(joints[:, -2:]).norm(dim=-1, keepdim=True)
+    first = g.bone_vectors(ramped[:, :1])[:, 0]
+    expected = 2 * units[:, 1] - units[:, 0]
+    cos = (first * expected).sum(-1) / (first.norm(dim=-1) * expected.norm(dim=-1))
+    assert float(cos.min()) > 1 - 1e-5  # each bone turns on at the seed's last rate
+    plain_jump = (plain[:, 0] - (2 * joints[:, -1] - joints[:, -2])).norm(dim=-1).mean()
+    assert plain_jump > 0.05  # without the ramp the same weights start the chunk with a jump
+    assert torch.allclose(ramped[:, 8:], plain[:, 8:])  # past the ramp the output is the decoder's own
+    with pytest.raises(ConfigError, match="model.seam_ramp"):
+        ModelConfig(kind="kinematic", seam_ramp=26)

@@ -43,6 +43,8 @@ class ModelConfig:
     detail: int = 0  # kinematic generator: per-frame noise channels of an unsmoothed, bounded detail head; 0 = off
     detail_bound: float = 0.02  # kinematic generator: the detail head's largest change of a unit bone direction
     step_bound: float = 0.0  # kinematic generator: soft bound (tanh) of each bone-direction output; 0 = unbounded
+    bound_first: bool = False  # kinematic generator: apply step_bound before the low-pass instead of after it
+    seam_ramp: int = 0  # kinematic generator: frames over which a seam-exact first frame's shift fades; 0 = off
 
     @property
     def noise_inputs(self) -> int:
@@ -60,7 +62,7 @@ class ModelConfig:
             if (
                 isinstance(value, int)
                 and not isinstance(value, bool)
-                and f.name not in ("noise", "detail")
+                and f.name not in ("noise", "detail", "seam_ramp")
                 and value < 1
             ):
                 raise ConfigError(f"model.{f.name} must be at least 1, got {value}")
@@ -76,6 +78,10 @@ class ModelConfig:
             raise ConfigError(f"model.detail_bound must be in (0, 0.5], got {self.detail_bound}")
         if not 0.0 <= self.step_bound <= 10.0:
             raise ConfigError(f"model.step_bound must be between 0 (off) and 10, got {self.step_bound}")
+        if not 0 <= self.seam_ramp <= self.future:
+            raise ConfigError(
+                f"model.seam_ramp must be between 0 (off) and model.future ({self.future}), got {self.seam_ramp}"
+            )
         if self.noise < 0:
             raise ConfigError(f"model.noise must not be negative, got {self.noise}")
         if self.prior < 4:

@@ -53,7 +53,12 @@ class KinematicGenerator(AttentionGenerator):
     instead changes to the seed's last frame-to-frame velocity, summed over the frames, so
     motion continues smoothly through the seam; ``smoothing`` (frames) low-passes the outputs
     with a fixed Gaussian; ``step_bound`` bounds each output softly (tanh), so that no frame's
-    direction can ignore the seed's. ``detail`` adds a second head after the low-pass: from
+    direction can ignore the seed's, after the low-pass or, with ``bound_first``, before it (a
+    Gaussian average of bounded values keeps the bound, and no saturating output can sharpen a
+    turn past what the low-pass lets through). ``seam_ramp`` (frames) makes the seam exact: the
+    outputs are shifted so that the first frame continues each bone's direction (and the root)
+    at the seed's last frame-to-frame velocity, the shift fading out (half a cosine) over that
+    many frames, so a chunk cannot start with a jump whatever the decoder emits. ``detail`` adds a second head after the low-pass: from
     the decoder's features and ``detail`` channels of fresh noise per frame, a change of each
     bone direction of at most ``detail_bound`` (and of the root, times the mean bone length),
     so the fine, frame-to-frame texture of recorded markers can be learned without the smooth
@@ -91,6 +96,9 @@ class KinematicGenerator(AttentionGenerator):
             self.register_buffer("smoothing", (kernel / kernel.sum()).view(1, 1, -1))
         else:
             self.smoothing = None
+        t = torch.arange(config.future, dtype=torch.float32)  # 1 at the seam, fading to 0 over seam_ramp frames
+        ramp = 0.5 * (1 + torch.cos(torch.pi * t / max(config.seam_ramp, 1))) * (t < config.seam_ramp)
+        self.register_buffer("ramp", ramp, persistent=False)
         self.register_buffer("mean", torch.zeros(config.channels))
         self.register_buffer("std", torch.ones(config.channels))
         self.register_buffer("parent_index", torch.tensor([p for p, _ in self.bones]))
@@ -108,6 +116,10 @@ class KinematicGenerator(AttentionGenerator):
         """(B, T, J, 3) -> (B, T, S, 3), child minus parent."""
         return positions[..., self.child_index, :] - positions[..., self.parent_index, :]
 
+    def _bounded(self, steps: torch.Tensor) -> torch.Tensor:
+        """The soft bound b tanh(x / b) of ``model.step_bound``, componentwise."""
+        return self.config.step_bound * torch.tanh(steps / self.config.step_bound)
+
     def forward(self, prior: torch.Tensor, control: torch.Tensor, noise: torch.Tensor | None = None) -> torch.Tensor:
         c = self.config
         code = self.encode(prior, control)
@@ -116,6 +128,9 @@ class KinematicGenerator(AttentionGenerator):
             code = torch.cat([code, noise[:, : c.noise]], dim=-1)
         features = self.attention(self.decoder_in(self.expand(code).view(-1, c.hidden, c.future)))
         raw = self.decoder_out(features)  # (B, 3S + 3, F)
+        bones = len(self.bones)
+        if c.step_bound and c.bound_first:  # bound, then low-pass: the bound cannot sharpen a turn
+            raw = torch.cat([self._bounded(raw[:, : 3 * bones]), raw[:, 3 * bones :]], dim=1)
         if self.smoothing is not None:
             pad = self.smoothing.shape[-1] // 2
             raw = nn.functional.conv1d(
@@ -123,25 +138,27 @@ class KinematicGenerator(AttentionGenerator):
                 groups=raw.shape[1],
             )  # fmt: skip
         raw = raw.transpose(1, 2)  # (B, F, 3S + 3)
-        bones = len(self.bones)
         seed = self.metres(prior)  # (B, P, J, 3)
         vectors = self.bone_vectors(seed)  # (B, P, S, 3)
         lengths = vectors.norm(dim=-1).mean(dim=1)  # (B, S): the seed's mean bone lengths
         units = vectors[:, -2:] / vectors[:, -2:].norm(dim=-1, keepdim=True).clamp_min(1e-6)  # (B, 2, S, 3)
         last = units[:, -1]
         steps = raw[..., : 3 * bones].reshape(*raw.shape[:2], bones, 3)
-        if c.step_bound:  # a soft bound: small outputs pass, none overrides the seed's direction
-            steps = c.step_bound * torch.tanh(steps / c.step_bound)
+        if c.step_bound and not c.bound_first:  # a soft bound: small outputs pass, none overrides the seed's
+            steps = self._bounded(steps)
         root_steps = raw[..., 3 * bones :] * self.std.view(-1, 3)[self.root]
         if c.detail:  # added after the low-pass, at most detail_bound per unit direction
             per_frame = noise[:, c.noise :].view(len(prior), c.detail, c.future)
             detail = c.detail_bound * self.detail_out(torch.cat([features, per_frame], dim=1)).transpose(1, 2)
             steps = steps + detail[..., : 3 * bones].reshape(steps.shape)
             root_steps = root_steps + detail[..., 3 * bones :] * lengths.mean(dim=1)[:, None, None]
+        turn, root_velocity = units[:, -1] - units[:, -2], seed[:, -1, self.root] - seed[:, -2, self.root]
         if c.kinematic_output == "velocity":  # the outputs change the seed's last velocity, integrated
-            steps = torch.cumsum(steps + (units[:, -1] - units[:, -2])[:, None], dim=1)
-            root_velocity = seed[:, -1, self.root] - seed[:, -2, self.root]
+            steps = torch.cumsum(steps + turn[:, None], dim=1)
             root_steps = torch.cumsum(root_steps + root_velocity[:, None], dim=1)
+        elif c.seam_ramp:  # the first frame continues the seed at its last velocity; the shift fades out
+            steps = steps - self.ramp.view(1, -1, 1, 1) * (steps[:, :1] - turn[:, None])
+            root_steps = root_steps - self.ramp.view(1, -1, 1) * (root_steps[:, :1] - root_velocity[:, None])
         directions = last[:, None] + steps
         directions = directions / directions.norm(dim=-1, keepdim=True).clamp_min(1e-6)
         root = seed[:, -1:, self.root] + root_steps  # (B, F, 3)
