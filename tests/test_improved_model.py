@@ -304,3 +304,20 @@ def test_seam_ramp_starts_every_chunk_at_the_seeds_velocity_and_leaves_later_fra
     assert torch.allclose(ramped[:, 8:], plain[:, 8:])  # past the ramp the output is the decoder's own
     with pytest.raises(ConfigError, match="model.seam_ramp"):
         ModelConfig(kind="kinematic", seam_ramp=26)
+
+
+def test_blend_every_seam_judges_the_seams_between_chunks_too(prepared):
+    def blend(seams):
+        config = Config.from_toml("improved", [f"loss.blend_seams='{seams}'", "loss.blend_form='velocity'", *SMALL])
+        return _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer._blend
+
+    t = torch.arange(125, dtype=torch.float32)[None, :, None].expand(2, 125, 45)
+    steady = 0.01 * t  # constant velocity through every seam
+    jumped = steady.clone()
+    jumped[:, 75:] += 0.3  # a jump at the third seam (frame 75), none after the real seed
+    seeds, fake = jumped[:, :25], jumped[:, 25:]
+    assert float(blend("first")(seeds, fake)) < 1e-8  # the paper's single seam misses it
+    assert float(blend("every")(steady[:, :25], steady[:, 25:])) < 1e-8
+    assert float(blend("every")(seeds, fake)) == pytest.approx(45 * 0.3**2 / 4, rel=1e-4)  # 1 of 4 seams
+    with pytest.raises(ConfigError, match="loss.blend_seams"):
+        Config.from_toml("improved", ["loss.blend_seams='all'"])

@@ -34,6 +34,7 @@ class LossConfig:
     classification: float = 1.0
     skeleton_form: str = "length"  # "length" (default: docs/deviations.md), "relative", or "vector" (Eq. 9 literally)
     blend_form: str = "position"  # "position" (Eq. 10) or "velocity" (first frame vs the seed's constant-velocity step)
+    blend_seams: str = "first"  # rollout trainer: "first" (after the real seed) or "every" seam of a rollout, averaged
 
     def __post_init__(self) -> None:
         if self.skeleton_form not in ("length", "relative", "vector"):
@@ -42,6 +43,8 @@ class LossConfig:
             )
         if self.blend_form not in ("position", "velocity"):
             raise ConfigError(f"loss.blend_form must be 'position' or 'velocity', got {self.blend_form!r}")
+        if self.blend_seams not in ("first", "every"):
+            raise ConfigError(f"loss.blend_seams must be 'first' or 'every', got {self.blend_seams!r}")
         if min(self.gradient_penalty, self.skeleton, self.blend, self.classification) < 0:
             raise ConfigError("loss weights must not be negative")
 

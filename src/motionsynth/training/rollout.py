@@ -12,7 +12,8 @@ Differences from Algorithm 1 (training/trainers.py, kept as the paper's):
   which is where long rollouts drift (exposure bias; acLSTM and MotionVAE train on their
   own outputs for the same reason);
 - real sequences are mirrored left/right with probability ``train.mirror``;
-- the classifier (Eq. 11) is applied to every 25-frame chunk.
+- the classifier (Eq. 11) is applied to every 25-frame chunk;
+- the blend term (Eq. 10) can judge every seam of the rollout (``loss.blend_seams``).
 Bone lengths need no loss: the kinematic generator cannot change them.
 """
 
@@ -130,6 +131,16 @@ class RolloutTrainer(AdversarialTrainer):
         chunks = frames.reshape(-1, f, frames.shape[-1])
         return chunks, control.repeat_interleave(frames.shape[1] // f, dim=0)
 
+    def _blend(self, seeds: torch.Tensor, fake: torch.Tensor) -> torch.Tensor:
+        """Eq. 10 at the seam after the real seed or (``loss.blend_seams = "every"``) at every
+        seam of the rollout, averaged: each chunk's first frame against the frames before it."""
+        w, f = self.config.loss, self.config.model.future
+        if w.blend_seams == "first":
+            return losses.blend_loss(seeds, fake, w.blend_form)
+        sequence = torch.cat([seeds, fake], 1)
+        starts = range(seeds.shape[1], sequence.shape[1], f)
+        return sum(losses.blend_loss(sequence[:, :s], sequence[:, s:], w.blend_form) for s in starts) / len(starts)
+
     def classifier_step(self, iteration: int, norms: bool) -> dict:
         _, future, control = self._real()
         chunks, labels = self._chunks(future, control)
@@ -149,7 +160,7 @@ class RolloutTrainer(AdversarialTrainer):
                 chunks, labels = self._chunks(fake, control)
                 terms = {
                     "adversarial": losses.generator_adversarial_loss(critic(torch.cat([seeds, fake], 1), control)),
-                    "blend": losses.blend_loss(seeds, fake, w.blend_form),
+                    "blend": self._blend(seeds, fake),
                     "classification": losses.classification_loss(classifier(chunks), labels, self.fields),
                 }
                 weights = {"adversarial": 1.0, "blend": w.blend, "classification": w.classification}
