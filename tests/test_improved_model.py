@@ -96,19 +96,26 @@ def test_detail_head_keeps_bones_exact_changes_with_its_noise_and_stays_bounded(
         g(seed, torch.eye(4)[:2], torch.randn(2, 4))  # the per-frame noise is part of the input
 
 
+def _continued(seed: torch.Tensor, torch_seed: int, scale: float, **options):
+    """A small kinematic generator (identity normaliser, output weights drawn with std ``scale``,
+    far from the initial 'hold the pose') and its continuation of ``seed`` as (B, 25, 15, 3)."""
+    torch.manual_seed(torch_seed)
+    g = KinematicGenerator(ModelConfig(kind="kinematic", hidden=16, latent=16, noise=4, **options))
+    g.set_normaliser(torch.zeros(45), torch.ones(45))
+    with torch.no_grad():
+        g.decoder_out[-1].weight.normal_(0, scale)
+        out = g(seed, torch.eye(4)[: len(seed)], torch.randn(len(seed), 4))
+    return g, out.view(len(seed), 25, 15, 3)
+
+
 def test_step_bound_keeps_every_direction_within_its_angle_of_the_seed():
     seed = torch.randn(4, 25, 45) * 0.3
     bound = 0.3  # each of 3 components within 0.3: at most asin(0.3 * sqrt(3)) = 31.3 degrees away
 
     def largest_turn(step_bound):
-        torch.manual_seed(5)
-        g = KinematicGenerator(ModelConfig(kind="kinematic", hidden=16, latent=16, noise=4, step_bound=step_bound))
-        g.set_normaliser(torch.zeros(45), torch.ones(45))
-        with torch.no_grad():
-            g.decoder_out[-1].weight.normal_(0, 0.5)
-            out = g(seed, torch.eye(4), torch.randn(4, 4))
+        g, out = _continued(seed, 5, 0.5, step_bound=step_bound)
         last = g.bone_vectors(seed.view(4, 25, 15, 3)[:, -1:])
-        now = g.bone_vectors(out.view(4, 25, 15, 3))
+        now = g.bone_vectors(out)
         cos = (now * last).sum(-1) / (now.norm(dim=-1) * last.norm(dim=-1))
         return float(torch.rad2deg(torch.arccos(cos.clamp(-1, 1))).max())
 
@@ -122,17 +129,9 @@ def _bent(bound_first: bool, scale: float) -> tuple[torch.Tensor, torch.Tensor]:
     """A smoothed, bounded generator with large random output weights: its seed's last bone
     directions and its output's, (4, T, 14, 3) unit vectors."""
     seed = torch.randn(4, 25, 45) * 0.3
-    torch.manual_seed(5)
-    config = ModelConfig(kind="kinematic", hidden=16, latent=16, noise=4, step_bound=0.3, smoothing=2.0,
-                         bound_first=bound_first)  # fmt: skip
-    g = KinematicGenerator(config)
-    g.set_normaliser(torch.zeros(45), torch.ones(45))
-    with torch.no_grad():
-        g.decoder_out[-1].weight.normal_(0, scale)
-        out = g(seed, torch.eye(4), torch.randn(4, 4))
-    units = [v / v.norm(dim=-1, keepdim=True) for v in (g.bone_vectors(seed.view(4, 25, 15, 3)[:, -1:]),
-                                                        g.bone_vectors(out.view(4, 25, 15, 3)))]  # fmt: skip
-    return units[0], units[1]
+    g, out = _continued(seed, 5, scale, step_bound=0.3, smoothing=2.0, bound_first=bound_first)
+    last, now = g.bone_vectors(seed.view(4, 25, 15, 3)[:, -1:]), g.bone_vectors(out)
+    return last / last.norm(dim=-1, keepdim=True), now / now.norm(dim=-1, keepdim=True)
 
 
 def test_bound_first_keeps_the_bound_and_no_turn_gets_sharper_with_larger_outputs():
@@ -280,17 +279,8 @@ def test_mirroring_swaps_sides_and_twice_gives_the_motion_back(prepared):
 def test_seam_ramp_starts_every_chunk_at_the_seeds_velocity_and_leaves_later_frames_alone():
     seed = torch.randn(3, 25, 45) * 0.3
 
-    def generated(ramp):
-        torch.manual_seed(7)
-        g = KinematicGenerator(ModelConfig(kind="kinematic", hidden=16, latent=16, noise=4, smoothing=2.0,
-                                           step_bound=0.5, seam_ramp=ramp))  # fmt: skip
-        g.set_normaliser(torch.zeros(45), torch.ones(45))
-        with torch.no_grad():
-            g.decoder_out[-1].weight.normal_(0, 0.5)
-            return g, g(seed, torch.eye(4)[:3], torch.randn(3, 4)).view(3, 25, 15, 3)
-
-    g, plain = generated(0)
-    _, ramped = generated(8)
+    g, plain = _continued(seed, 7, 0.5, smoothing=2.0, step_bound=0.5, seam_ramp=0)
+    _, ramped = _continued(seed, 7, 0.5, smoothing=2.0, step_bound=0.5, seam_ramp=8)
     joints = seed.view(3, 25, 15, 3)
     pelvis = g.root
     assert torch.allclose(ramped[:, 0, pelvis], 2 * joints[:, -1, pelvis] - joints[:, -2, pelvis], atol=1e-5)

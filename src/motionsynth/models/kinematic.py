@@ -58,12 +58,13 @@ class KinematicGenerator(AttentionGenerator):
     turn past what the low-pass lets through). ``seam_ramp`` (frames) makes the seam exact: the
     outputs are shifted so that the first frame continues each bone's direction (and the root)
     at the seed's last frame-to-frame velocity, the shift fading out (half a cosine) over that
-    many frames, so a chunk cannot start with a jump whatever the decoder emits. ``detail`` adds a second head after the low-pass: from
-    the decoder's features and ``detail`` channels of fresh noise per frame, a change of each
-    bone direction of at most ``detail_bound`` (and of the root, times the mean bone length),
-    so the fine, frame-to-frame texture of recorded markers can be learned without the smooth
-    motion jittering. Positions follow by forward kinematics with each sample's mean bone
-    lengths over its seed, so every generated bone keeps its seed length exactly.
+    many frames, so a chunk cannot start with a jump whatever the decoder emits. ``detail``
+    adds a second head after the low-pass: from the decoder's features and ``detail`` channels
+    of fresh noise per frame, a change of each bone direction of at most ``detail_bound`` (and
+    of the root, times the mean bone length), so the fine, frame-to-frame texture of recorded
+    markers can be learned without the smooth motion jittering. Positions follow by forward
+    kinematics with each sample's mean bone lengths over its seed, so every generated bone
+    keeps its seed length exactly.
     ``set_normaliser`` must be called before training (the trainer does it).
     """
 

@@ -134,11 +134,9 @@ class RolloutTrainer(AdversarialTrainer):
     def _blend(self, seeds: torch.Tensor, fake: torch.Tensor) -> torch.Tensor:
         """Eq. 10 at the seam after the real seed or (``loss.blend_seams = "every"``) at every
         seam of the rollout, averaged: each chunk's first frame against the frames before it."""
-        w, f = self.config.loss, self.config.model.future
-        if w.blend_seams == "first":
-            return losses.blend_loss(seeds, fake, w.blend_form)
-        sequence = torch.cat([seeds, fake], 1)
-        starts = range(seeds.shape[1], sequence.shape[1], f)
+        w, sequence = self.config.loss, torch.cat([seeds, fake], 1)
+        step = self.config.model.future if w.blend_seams == "every" else sequence.shape[1]
+        starts = range(seeds.shape[1], sequence.shape[1], step)  # "first": the seam after the seed alone
         return sum(losses.blend_loss(sequence[:, :s], sequence[:, s:], w.blend_form) for s in starts) / len(starts)
 
     def classifier_step(self, iteration: int, norms: bool) -> dict:
