@@ -34,7 +34,7 @@ def _random_generator(seed=0):
     mean, std = torch.randn(45) * 0.3, torch.rand(45) * 0.3 + 0.05
     g.set_normaliser(mean, std)
     with torch.no_grad():  # large output weights: far from the initial 'hold the pose'
-        g.decoder_out[-1].weight.normal_(0, 0.5)
+        g.decoder_out[-1].weight.normal_(0, 0.1)
     return g, mean, std
 
 
@@ -102,6 +102,7 @@ def _continued(seed: torch.Tensor, torch_seed: int, scale: float, **options):
     torch.manual_seed(torch_seed)
     g = KinematicGenerator(ModelConfig(kind="kinematic", hidden=16, latent=16, noise=4, **options))
     g.set_normaliser(torch.zeros(45), torch.ones(45))
+    g.unramped_first = []  # recorded with seam_ramp (the trainer's blend term reads it)
     with torch.no_grad():
         g.decoder_out[-1].weight.normal_(0, scale)
         out = g(seed, torch.eye(4)[: len(seed)], torch.randn(len(seed), 4))
@@ -280,7 +281,7 @@ def test_seam_ramp_starts_every_chunk_at_the_seeds_velocity_and_leaves_later_fra
     seed = torch.randn(3, 25, 45) * 0.3
 
     g, plain = _continued(seed, 7, 0.5, smoothing=2.0, step_bound=0.5, seam_ramp=0)
-    _, ramped = _continued(seed, 7, 0.5, smoothing=2.0, step_bound=0.5, seam_ramp=8)
+    ramp_g, ramped = _continued(seed, 7, 0.5, smoothing=2.0, step_bound=0.5, seam_ramp=8)
     joints = seed.view(3, 25, 15, 3)
     pelvis = g.root
     assert torch.allclose(ramped[:, 0, pelvis], 2 * joints[:, -1, pelvis] - joints[:, -2, pelvis], atol=1e-5)
@@ -292,8 +293,33 @@ def test_seam_ramp_starts_every_chunk_at_the_seeds_velocity_and_leaves_later_fra
     plain_jump = (plain[:, 0] - (2 * joints[:, -1] - joints[:, -2])).norm(dim=-1).mean()
     assert plain_jump > 0.05  # without the ramp the same weights start the chunk with a jump
     assert torch.allclose(ramped[:, 8:], plain[:, 8:])  # past the ramp the output is the decoder's own
+    assert g.unramped_first == []  # nothing to record without the ramp
+    (recorded,) = ramp_g.unramped_first  # the first frame the decoder itself produced
+    torch.testing.assert_close(recorded, plain[:, 0].flatten(1))
     with pytest.raises(ConfigError, match="model.seam_ramp"):
         ModelConfig(kind="kinematic", seam_ramp=26)
+
+
+def test_with_a_seam_ramp_the_blend_term_judges_the_decoders_own_first_frames(prepared):
+    """The ramp makes the first frame of every chunk after a generated seed the seed's velocity
+    step, so the blend term on the output would vanish; it judges the unramped frames instead."""
+    config = Config.from_toml("improved", ["model.seam_ramp=8", "train.replay=1.0", *SMALL])
+    trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    generator = trainer.networks["generator"]
+    with torch.no_grad():  # far from the initial 'hold the pose'
+        generator.decoder_out[-1].weight.normal_(0, 0.02)
+    trainer.generator_step(0, False)  # fills the replay memory with the ends of generated rollouts
+    totals = trainer.generator_step(1, False)  # every seed generated, so every seam is one the ramp makes
+    assert generator.unramped_first is None  # recording stops with the step
+    seeds, control = trainer.replay_seeds, trainer.replay_controls
+    with torch.no_grad():
+        generator.unramped_first = []
+        fake = trainer._rollout(trainer.rollout, seeds, control)
+        frames, generator.unramped_first = generator.unramped_first, None
+        on_output, on_decoder = float(trainer._blend(seeds, fake)), float(trainer._blend(seeds, fake, frames))
+    assert len(frames) == 4  # one per chunk
+    assert on_decoder > 1000 * on_output  # exact seams up to the renormalisation of the directions
+    assert totals["generator/blend"] > 1000 * on_output  # the step judged the decoder's departures
 
 
 def test_blend_every_seam_judges_the_seams_between_chunks_too(prepared):

@@ -58,7 +58,9 @@ class KinematicGenerator(AttentionGenerator):
     turn past what the low-pass lets through). ``seam_ramp`` (frames) makes the seam exact: the
     outputs are shifted so that the first frame continues each bone's direction (and the root)
     at the seed's last frame-to-frame velocity, the shift fading out (half a cosine) over that
-    many frames, so a chunk cannot start with a jump whatever the decoder emits. ``detail``
+    many frames, so a chunk cannot start with a jump whatever the decoder emits (while
+    ``unramped_first`` is a list, each call appends the first frame the decoder would have
+    produced without the shift, which the trainer's blend term judges instead). ``detail``
     adds a second head after the low-pass: from the decoder's features and ``detail`` channels
     of fresh noise per frame, a change of each bone direction of at most ``detail_bound`` (and
     of the root, times the mean bone length), so the fine, frame-to-frame texture of recorded
@@ -100,6 +102,8 @@ class KinematicGenerator(AttentionGenerator):
         t = torch.arange(config.future, dtype=torch.float32)  # 1 at the seam, fading to 0 over seam_ramp frames
         ramp = 0.5 * (1 + torch.cos(torch.pi * t / max(config.seam_ramp, 1))) * (t < config.seam_ramp)
         self.register_buffer("ramp", ramp, persistent=False)
+        # a list while a trainer records, with seam_ramp, each call's unramped first frame (B, C)
+        self.unramped_first: list[torch.Tensor] | None = None
         self.register_buffer("mean", torch.zeros(config.channels))
         self.register_buffer("std", torch.ones(config.channels))
         self.register_buffer("parent_index", torch.tensor([p for p, _ in self.bones]))
@@ -154,20 +158,27 @@ class KinematicGenerator(AttentionGenerator):
             steps = steps + detail[..., : 3 * bones].reshape(steps.shape)
             root_steps = root_steps + detail[..., 3 * bones :] * lengths.mean(dim=1)[:, None, None]
         turn, root_velocity = units[:, -1] - units[:, -2], seed[:, -1, self.root] - seed[:, -2, self.root]
+        origin = seed[:, -1:, self.root]
         if c.kinematic_output == "velocity":  # the outputs change the seed's last velocity, integrated
             steps = torch.cumsum(steps + turn[:, None], dim=1)
             root_steps = torch.cumsum(root_steps + root_velocity[:, None], dim=1)
         elif c.seam_ramp:  # the first frame continues the seed at its last velocity; the shift fades out
+            if self.unramped_first is not None:  # what the decoder itself put at the seam (for the blend term)
+                first = self._positions(origin + root_steps[:, :1], last[:, None] + steps[:, :1], lengths)
+                self.unramped_first.append(first[:, 0].to(prior.dtype))
             steps = steps - self.ramp.view(1, -1, 1, 1) * (steps[:, :1] - turn[:, None])
             root_steps = root_steps - self.ramp.view(1, -1, 1) * (root_steps[:, :1] - root_velocity[:, None])
-        directions = last[:, None] + steps
+        return self._positions(origin + root_steps, last[:, None] + steps, lengths).to(prior.dtype)
+
+    def _positions(self, root: torch.Tensor, directions: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
+        """Root (B, F, 3), unnormalised bone directions (B, F, S, 3) and lengths (B, S) ->
+        normalised (B, F, C) positions by forward kinematics along the tree."""
         directions = directions / directions.norm(dim=-1, keepdim=True).clamp_min(1e-6)
-        root = seed[:, -1:, self.root] + root_steps  # (B, F, 3)
         joints: dict[int, torch.Tensor] = {self.root: root}
         for known, new, bone, sign in self.order:
             joints[new] = joints[known] + sign * lengths[:, None, bone, None] * directions[:, :, bone]
         positions = torch.stack([joints[j] for j in range(len(joints))], dim=2)  # (B, F, J, 3)
-        return ((positions.flatten(2) - self.mean) / self.std).to(prior.dtype)
+        return (positions.flatten(2) - self.mean) / self.std
 
 
 class SequenceCritic(nn.Module):

@@ -131,13 +131,17 @@ class RolloutTrainer(AdversarialTrainer):
         chunks = frames.reshape(-1, f, frames.shape[-1])
         return chunks, control.repeat_interleave(frames.shape[1] // f, dim=0)
 
-    def _blend(self, seeds: torch.Tensor, fake: torch.Tensor) -> torch.Tensor:
+    def _blend(self, seeds: torch.Tensor, fake: torch.Tensor, unramped: Sequence[torch.Tensor] = ()) -> torch.Tensor:
         """Eq. 10 at the seam after the real seed or (``loss.blend_seams = "every"``) at every
-        seam of the rollout, averaged: each chunk's first frame against the frames before it."""
-        w, sequence = self.config.loss, torch.cat([seeds, fake], 1)
-        step = self.config.model.future if w.blend_seams == "every" else sequence.shape[1]
+        seam of the rollout, averaged: each chunk's first frame against the frames before it.
+        ``unramped`` (one (B, C) frame per chunk, from a generator with ``model.seam_ramp``)
+        replaces each chunk's first frame: the ramp makes that frame exact, so the term judges
+        the frame the decoder itself produced, which sets how far the ramp has to bend."""
+        w, f, sequence = self.config.loss, self.config.model.future, torch.cat([seeds, fake], 1)
+        step = f if w.blend_seams == "every" else sequence.shape[1]
         starts = range(seeds.shape[1], sequence.shape[1], step)  # "first": the seam after the seed alone
-        return sum(losses.blend_loss(sequence[:, :s], sequence[:, s:], w.blend_form) for s in starts) / len(starts)
+        firsts = [unramped[(s - seeds.shape[1]) // f][:, None] if unramped else sequence[:, s:] for s in starts]
+        return sum(losses.blend_loss(sequence[:, :s], z, w.blend_form) for s, z in zip(starts, firsts)) / len(starts)
 
     def classifier_step(self, iteration: int, norms: bool) -> dict:
         _, future, control = self._real()
@@ -149,16 +153,20 @@ class RolloutTrainer(AdversarialTrainer):
         critic, classifier = self.networks["critic"], self.networks["classifier"]
         _frozen(critic, True)
         _frozen(classifier, True)
+        generator = self.networks["generator"]
+        ramped = bool(getattr(generator.config, "seam_ramp", 0))
         totals: dict[str, float] = defaultdict(float)
         try:
             for g in range(t.n_generator):
                 prior, _, control = self._real()
                 seeds, control = self._seeds(prior, control)
+                generator.unramped_first = [] if ramped else None  # each chunk's own first frame
                 fake = self._rollout(self.wrapped["rollout"], seeds, control)
+                unramped, generator.unramped_first = generator.unramped_first or (), None
                 chunks, labels = self._chunks(fake, control)
                 terms = {
                     "adversarial": losses.generator_adversarial_loss(critic(torch.cat([seeds, fake], 1), control)),
-                    "blend": self._blend(seeds, fake),
+                    "blend": self._blend(seeds, fake, unramped),
                     "classification": losses.classification_loss(classifier(chunks), labels, self.fields),
                 }
                 weights = {"adversarial": 1.0, "blend": w.blend, "classification": w.classification}
@@ -174,6 +182,7 @@ class RolloutTrainer(AdversarialTrainer):
                     totals[f"generator/{k}"] += float(v.detach()) / t.n_generator
                 totals["generator/loss"] += float(loss.detach()) / t.n_generator
         finally:
+            generator.unramped_first = None
             _frozen(critic, False)
             _frozen(classifier, False)
         return dict(totals)
