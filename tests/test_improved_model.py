@@ -34,7 +34,7 @@ def _random_generator(seed=0):
     mean, std = torch.randn(45) * 0.3, torch.rand(45) * 0.3 + 0.05
     g.set_normaliser(mean, std)
     with torch.no_grad():  # large output weights: far from the initial 'hold the pose'
-        g.decoder_out[-1].weight.normal_(0, 0.1)
+        g.decoder_out[-1].weight.normal_(0, 0.5)
     return g, mean, std
 
 
