@@ -154,7 +154,7 @@ class RolloutTrainer(AdversarialTrainer):
         _frozen(critic, True)
         _frozen(classifier, True)
         generator = self.networks["generator"]
-        ramped = bool(getattr(generator.config, "seam_ramp", 0))
+        ramped = bool(generator.config.seam_ramp)
         totals: dict[str, float] = defaultdict(float)
         try:
             for g in range(t.n_generator):
@@ -162,7 +162,7 @@ class RolloutTrainer(AdversarialTrainer):
                 seeds, control = self._seeds(prior, control)
                 generator.unramped_first = [] if ramped else None  # each chunk's own first frame
                 fake = self._rollout(self.wrapped["rollout"], seeds, control)
-                unramped, generator.unramped_first = generator.unramped_first or (), None
+                unramped = generator.unramped_first or ()
                 chunks, labels = self._chunks(fake, control)
                 terms = {
                     "adversarial": losses.generator_adversarial_loss(critic(torch.cat([seeds, fake], 1), control)),
