@@ -6,14 +6,14 @@ import torch
 
 from motionsynth import ConfigError
 from motionsynth.core.skeleton import BML15, bone_lengths
-from motionsynth.data.prepare import PrepareOptions, prepare, save_prepared
+from motionsynth.data.prepare import PrepareOptions, load_prepared, prepare, save_prepared
 from motionsynth.generation import Synthesizer
 from motionsynth.models import KinematicGenerator, ModelConfig, SequenceCritic, rollout
 from motionsynth.models.kinematic import tree_order
 from motionsynth.training.checkpoint import latest_checkpoint, load_checkpoint
 from motionsynth.training.config import Config
 from motionsynth.training.distributed import Context
-from motionsynth.training.run import _session, resume, train
+from motionsynth.training.run import _session, fit_to_data, resume, train
 from motionsynth.training.trainers import average_updates
 from tests.helpers import recording
 
@@ -337,3 +337,41 @@ def test_blend_every_seam_judges_the_seams_between_chunks_too(prepared):
     assert float(blend("every")(seeds, fake)) == pytest.approx(45 * 0.3**2 / 4, rel=1e-4)  # 1 of 4 seams
     with pytest.raises(ConfigError, match="loss.blend_seams"):
         Config.from_toml("improved", ["loss.blend_seams='all'"])
+
+
+def test_smoothing_by_gives_the_samples_of_each_label_their_own_low_pass():
+    seed = torch.randn(4, 25, 45) * 0.3
+    noise = torch.randn(4, 4)
+    # channel 0 asks for 1 frame, channel 3 for none; channels 1 and 2 keep model.smoothing (2)
+    mixed, out = _continued(seed, 11, 0.5, smoothing=2.0, control_smoothing=(1.0, -1.0, -1.0, 0.0))
+    parameters = {k: v for k, v in mixed.state_dict().items() if k != "smoothing"}
+    with torch.no_grad():
+        out = mixed(seed, torch.eye(4), noise)
+        for sigma, rows in ((1.0, [0]), (2.0, [1, 2]), (0.0, [3])):
+            single = KinematicGenerator(ModelConfig(kind="kinematic", hidden=16, latent=16, noise=4, smoothing=sigma))
+            single.load_state_dict(parameters, strict=False)
+            assert torch.allclose(out[rows], single(seed, torch.eye(4), noise)[rows], atol=1e-6), sigma
+        raw = torch.randn(2, 6, 25)  # a sample with two labels gets the mean of their low-passes
+        one, none, default = (mixed._low_pass(raw, torch.eye(4)[[i, i]]) for i in (0, 3, 1))
+        half = mixed._low_pass(raw, torch.tensor([[0.5, 0.0, 0.0, 0.5]] * 2))
+        assert torch.allclose(half, (one + none) / 2, atol=1e-6) and not torch.allclose(one, none, atol=1e-3)
+        assert torch.allclose(mixed._low_pass(raw, torch.tensor([[0.5, 0.5, 0.0, 0.0]] * 2)), one)  # 1, 2 have no say
+        assert torch.allclose(mixed._low_pass(raw, torch.zeros(2, 4)), default)
+
+
+def test_smoothing_by_names_labels_of_the_data_and_survives_a_checkpoint(prepared, tmp_path):
+    config = Config.from_toml("improved", ["model.smoothing_by=knock=1,lift=0.5", "train.iterations=2", *SMALL])
+    fitted, spec, _ = fit_to_data(config, load_prepared(prepared))
+    expected = {"knock": 1.0, "lift": 0.5}
+    assert fitted.model.control_smoothing == tuple(expected.get(v, -1.0) for v in spec.vocab["action"])
+    with pytest.raises(ConfigError, match="'run', which no control label is; the labels are: "):
+        fit_to_data(Config.from_toml("improved", ["model.smoothing_by=run=1"]), load_prepared(prepared))
+    for bad in ("knock", "knock=x", "knock=11"):
+        with pytest.raises(ConfigError, match="model.smoothing_by items must be label=sigma"):
+            Config.from_toml("improved", [f"model.smoothing_by={bad}"])
+    with pytest.raises(ConfigError, match="kinematic generator only"):
+        Config.from_toml("lstm", ["model.smoothing_by=knock=1"])
+    run = train(config, prepared, tmp_path, progress=False)
+    synthesizer = Synthesizer.from_run(run)
+    assert synthesizer.generator.config.control_smoothing == fitted.model.control_smoothing
+    assert synthesizer.generator.smoothing.shape[0] == 3  # the kernels of 2, 1 and 0.5 frames

@@ -40,6 +40,8 @@ class ModelConfig:
     skeleton: str = "bml15"  # the kinematic generator's tree (core.skeleton.SKELETONS)
     kinematic_output: str = "offset"  # kinematic generator: "offset" from the last pose or "velocity" changes
     smoothing: float = 0.0  # kinematic generator: Gaussian sigma (frames) over its raw outputs; 0 = off
+    smoothing_by: tuple[str, ...] = ()  # kinematic generator: "label=sigma" items, a smoothing per label
+    control_smoothing: tuple[float, ...] = ()  # from smoothing_by and the data: a sigma per control channel, -1 = none
     detail: int = 0  # kinematic generator: per-frame noise channels of an unsmoothed, bounded detail head; 0 = off
     detail_bound: float = 0.02  # kinematic generator: the detail head's largest change of a unit bone direction
     step_bound: float = 0.0  # kinematic generator: soft bound (tanh) of each bone-direction output; 0 = unbounded
@@ -72,6 +74,20 @@ class ModelConfig:
             raise ConfigError(f"model.kinematic_output must be 'offset' or 'velocity', got {self.kinematic_output!r}")
         if not 0.0 <= self.smoothing <= 10.0:
             raise ConfigError(f"model.smoothing must be between 0 and 10 frames, got {self.smoothing}")
+        for item in self.smoothing_by:
+            label_smoothing(item)
+        if self.smoothing_by and self.kind != "kinematic":
+            raise ConfigError(
+                f"model.smoothing_by applies to the kinematic generator only, not model.kind {self.kind!r}"
+            )
+        if self.control_smoothing and len(self.control_smoothing) != self.control:
+            raise ConfigError(
+                f"model.control_smoothing has {len(self.control_smoothing)} entries for {self.control} control channels"
+            )
+        if any(not (s == -1.0 or 0.0 <= s <= 10.0) for s in self.control_smoothing):
+            raise ConfigError(
+                f"model.control_smoothing entries must be -1 (none) or 0-10 frames, got {self.control_smoothing}"
+            )
         if self.detail < 0:
             raise ConfigError(f"model.detail must not be negative, got {self.detail}")
         if not 0.0 < self.detail_bound <= 0.5:
@@ -88,3 +104,15 @@ class ModelConfig:
             raise ConfigError(
                 f"model.prior must be at least 4 frames (the encoder's stride-2 convolution), got {self.prior}"
             )
+
+
+def label_smoothing(item: str) -> tuple[str, float]:
+    """One ``model.smoothing_by`` item, ``"label=sigma"`` (sigma in frames, 0-10) -> (label, sigma)."""
+    label, sep, value = item.partition("=")
+    try:
+        sigma = float(value)
+    except ValueError:
+        sigma = -1.0
+    if not sep or not label.strip() or not 0.0 <= sigma <= 10.0:
+        raise ConfigError(f"model.smoothing_by items must be label=sigma with sigma 0-10 frames, got {item!r}")
+    return label.strip(), sigma

@@ -52,7 +52,8 @@ class KinematicGenerator(AttentionGenerator):
     (the pelvis) in normalised units. With ``kinematic_output="velocity"`` the outputs are
     instead changes to the seed's last frame-to-frame velocity, summed over the frames, so
     motion continues smoothly through the seam; ``smoothing`` (frames) low-passes the outputs
-    with a fixed Gaussian; ``step_bound`` bounds each output softly (tanh), so that no frame's
+    with a fixed Gaussian (``control_smoothing``, filled from ``smoothing_by``, gives samples of
+    some labels a Gaussian of their own); ``step_bound`` bounds each output softly (tanh), so that no frame's
     direction can ignore the seed's, after the low-pass or, with ``bound_first``, before it (a
     Gaussian average of bounded values keeps the bound, and no saturating output can sharpen a
     turn past what the low-pass lets through). ``seam_ramp`` (frames) makes the seam exact: the
@@ -92,13 +93,23 @@ class KinematicGenerator(AttentionGenerator):
             with torch.no_grad():
                 self.detail_out[-2].weight.mul_(0.01)
                 self.detail_out[-2].bias.zero_()
-        if config.smoothing > 0:  # a fixed Gaussian over time on the raw outputs (not learned)
-            half = int(3 * config.smoothing + 0.5)
+        # fixed Gaussians over time on the raw outputs (not learned): model.smoothing's first, then one
+        # per other sigma of control_smoothing, mixed per sample by its control vector
+        sigmas = [config.smoothing] + sorted({s for s in config.control_smoothing if s >= 0} - {config.smoothing})
+        if max(sigmas) > 0:
+            half = max(int(3 * s + 0.5) for s in sigmas)
             t = torch.arange(-half, half + 1, dtype=torch.float32)
-            kernel = torch.exp(-0.5 * (t / config.smoothing) ** 2)
-            self.register_buffer("smoothing", (kernel / kernel.sum()).view(1, 1, -1))
+            kernels = torch.stack(  # each cut at its own 3 sigma, as a single Gaussian is
+                [torch.exp(-0.5 * (t / max(s, 1e-6)) ** 2) * (t.abs() <= int(3 * s + 0.5)) for s in sigmas]
+            )
+            self.register_buffer("smoothing", (kernels / kernels.sum(dim=1, keepdim=True))[:, None])  # (K, 1, L)
         else:
             self.smoothing = None
+        mix = torch.zeros(config.control, len(sigmas))  # control channel -> its sigma's kernel
+        for channel, s in enumerate(config.control_smoothing):
+            if s >= 0:
+                mix[channel, sigmas.index(s)] = 1.0
+        self.register_buffer("smoothing_mix", mix, persistent=False)
         t = torch.arange(config.future, dtype=torch.float32)  # 1 at the seam, fading to 0 over seam_ramp frames
         ramp = 0.5 * (1 + torch.cos(torch.pi * t / max(config.seam_ramp, 1))) * (t < config.seam_ramp)
         self.register_buffer("ramp", ramp, persistent=False)
@@ -137,11 +148,7 @@ class KinematicGenerator(AttentionGenerator):
         if c.step_bound and c.bound_first:  # bound, then low-pass: the bound cannot sharpen a turn
             raw = torch.cat([self._bounded(raw[:, : 3 * bones]), raw[:, 3 * bones :]], dim=1)
         if self.smoothing is not None:
-            pad = self.smoothing.shape[-1] // 2
-            raw = nn.functional.conv1d(
-                nn.functional.pad(raw, (pad, pad), mode="replicate"), self.smoothing.expand(raw.shape[1], 1, -1),
-                groups=raw.shape[1],
-            )  # fmt: skip
+            raw = self._low_pass(raw, control)
         raw = raw.transpose(1, 2)  # (B, F, 3S + 3)
         seed = self.metres(prior)  # (B, P, J, 3)
         vectors = self.bone_vectors(seed)  # (B, P, S, 3)
@@ -169,6 +176,21 @@ class KinematicGenerator(AttentionGenerator):
             steps = steps - self.ramp.view(1, -1, 1, 1) * (steps[:, :1] - turn[:, None])
             root_steps = root_steps - self.ramp.view(1, -1, 1) * (root_steps[:, :1] - root_velocity[:, None])
         return self._positions(origin + root_steps, last[:, None] + steps, lengths).to(prior.dtype)
+
+    def _low_pass(self, raw: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
+        """(B, D, F) outputs through the Gaussian of each sample's labels (``smoothing_by``): the
+        average of the kernels its control channels name, ``model.smoothing``'s where none does."""
+        pad = self.smoothing.shape[-1] // 2
+        padded = nn.functional.pad(raw, (pad, pad), mode="replicate")
+        passes = [
+            nn.functional.conv1d(padded, k.expand(raw.shape[1], 1, -1), groups=raw.shape[1]) for k in self.smoothing
+        ]
+        if len(passes) == 1:
+            return passes[0]
+        weights = control.to(raw.dtype).clamp_min(0) @ self.smoothing_mix  # (B, K)
+        weights[:, 0] += weights.sum(dim=1) <= 0
+        weights = weights / weights.sum(dim=1, keepdim=True)
+        return sum(w[:, None, None] * p for w, p in zip(weights.T, passes))
 
     def _positions(self, root: torch.Tensor, directions: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
         """Root (B, F, 3), unnormalised bone directions (B, F, S, 3) and lengths (B, S) ->

@@ -36,6 +36,7 @@ from motionsynth.data.normalise import Normaliser
 from motionsynth.data.prepare import PreparedData, load_prepared
 from motionsynth.formats.npz import write_npz
 from motionsynth.models import rollout
+from motionsynth.models.config import label_smoothing
 from motionsynth.training.checkpoint import checkpoints, latest_checkpoint, load_checkpoint, save_checkpoint
 from motionsynth.training.config import Config
 from motionsynth.training.distributed import Context, local_rank, select_device, setup
@@ -71,6 +72,9 @@ def fit_to_data(config: Config, data: PreparedData) -> tuple[Config, ControlSpec
     with ``--data`` calls this too)."""
     spec = data.control_spec(config.data.control)
     config = config.with_data_shape(channels=data.windows.shape[2] * 3, control=spec.size)
+    if config.model.smoothing_by:
+        per_channel = control_smoothing(config.model.smoothing_by, spec)
+        config = replace(config, model=replace(config.model, control_smoothing=per_channel))
     rollout_training = config.model.kind != "lstm" and config.train.algorithm == "rollout"
     future = config.model.future * (config.train.rollout_chunks if rollout_training else 1)
     if config.model.prior + future > data.windows.shape[1]:
@@ -83,6 +87,23 @@ def fit_to_data(config: Config, data: PreparedData) -> tuple[Config, ControlSpec
             f"model.skeleton is {config.model.skeleton!r} but the data's skeleton is {data.skeleton.name!r}"
         )
     return config, spec, future
+
+
+def control_smoothing(items: tuple[str, ...], spec: ControlSpec) -> tuple[float, ...]:
+    """``model.smoothing_by``'s "label=sigma" items -> a sigma per control channel (-1 where
+    no item names that channel's label); a label no control field has is a ConfigError."""
+    per_channel = [-1.0] * spec.size
+    for item in items:
+        label, sigma = label_smoothing(item)
+        hits = [
+            block.start + spec.vocab[f].index(label) for f, block in spec.slices().items() if label in spec.vocab[f]
+        ]
+        if not hits:
+            known = ", ".join(v for f in spec.fields for v in spec.vocab[f])
+            raise ConfigError(f"model.smoothing_by names {label!r}, which no control label is; the labels are: {known}")
+        for channel in hits:
+            per_channel[channel] = sigma
+    return tuple(per_channel)
 
 
 def _session(config: Config, data_path: Path, context: Context) -> Session:
