@@ -351,12 +351,42 @@ def test_smoothing_by_gives_the_samples_of_each_label_their_own_low_pass():
             single = KinematicGenerator(ModelConfig(kind="kinematic", hidden=16, latent=16, noise=4, smoothing=sigma))
             single.load_state_dict(parameters, strict=False)
             assert torch.allclose(out[rows], single(seed, torch.eye(4), noise)[rows], atol=1e-6), sigma
-        raw = torch.randn(2, 6, 25)  # a sample with two labels gets the mean of their low-passes
+        raw = torch.randn(2, 45, 25)  # a sample with two labels gets the mean of their low-passes
         one, none, default = (mixed._low_pass(raw, torch.eye(4)[[i, i]]) for i in (0, 3, 1))
         half = mixed._low_pass(raw, torch.tensor([[0.5, 0.0, 0.0, 0.5]] * 2))
         assert torch.allclose(half, (one + none) / 2, atol=1e-6) and not torch.allclose(one, none, atol=1e-3)
         assert torch.allclose(mixed._low_pass(raw, torch.tensor([[0.5, 0.5, 0.0, 0.0]] * 2)), one)  # 1, 2 have no say
         assert torch.allclose(mixed._low_pass(raw, torch.zeros(2, 4)), default)
+
+
+def test_smoothing_by_the_upper_body_leaves_the_legs_and_root_to_model_smoothing():
+    seed = torch.randn(2, 25, 45) * 0.3
+    noise, control = torch.randn(2, 4), torch.eye(4)[:2]  # sample 0 asks for 1 frame, sample 1 has no say
+    upper, _ = _continued(seed, 12, 0.5, smoothing=2.0, control_smoothing=(1.0, -1, -1, -1), smoothing_by_body="upper")
+    parameters = {k: v for k, v in upper.state_dict().items() if k != "smoothing"}
+    outputs = {}
+    with torch.no_grad():
+        out = upper(seed, control, noise).view(2, 25, 15, 3)
+        for sigma in (1.0, 2.0):
+            single = KinematicGenerator(ModelConfig(kind="kinematic", hidden=16, latent=16, noise=4, smoothing=sigma))
+            single.load_state_dict(parameters, strict=False)
+            outputs[sigma] = single(seed, control, noise).view(2, 25, 15, 3)
+    legs = [
+        BML15.index(n)
+        for n in ("pelvis", "left_hip", "left_knee", "left_ankle", "right_hip", "right_knee", "right_ankle")
+    ]
+    assert torch.allclose(out[0, :, legs], outputs[2.0][0, :, legs], atol=1e-6)  # legs and root: 2 frames
+    assert not torch.allclose(out[0, :, legs], outputs[1.0][0, :, legs], atol=1e-3)
+
+    def directions(x):
+        vectors = upper.bone_vectors(x)
+        return vectors / vectors.norm(dim=-1, keepdim=True)
+
+    arms = [i for i, (_, child) in enumerate(BML15.bones) if BML15.joint_names[child] in ("left_wrist", "right_elbow")]
+    assert torch.allclose(directions(out)[0, :, arms], directions(outputs[1.0])[0, :, arms], atol=1e-5)  # arms: 1 frame
+    assert torch.allclose(out[1], outputs[2.0][1], atol=1e-6)  # no say: model.smoothing everywhere
+    with pytest.raises(ConfigError, match="model.smoothing_by_body must be 'all' or 'upper'"):
+        ModelConfig(kind="kinematic", smoothing_by_body="legs")
 
 
 def test_smoothing_by_names_labels_of_the_data_and_survives_a_checkpoint(prepared, tmp_path):

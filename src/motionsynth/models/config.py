@@ -41,6 +41,7 @@ class ModelConfig:
     kinematic_output: str = "offset"  # kinematic generator: "offset" from the last pose or "velocity" changes
     smoothing: float = 0.0  # kinematic generator: Gaussian sigma (frames) over its raw outputs; 0 = off
     smoothing_by: tuple[str, ...] = ()  # kinematic generator: "label=sigma" items, a smoothing per label
+    smoothing_by_body: str = "all"  # kinematic generator: smoothing_by applies to "all" outputs or the "upper" body's
     control_smoothing: tuple[float, ...] = ()  # from smoothing_by and the data: a sigma per control channel, -1 = none
     detail: int = 0  # kinematic generator: per-frame noise channels of an unsmoothed, bounded detail head; 0 = off
     detail_bound: float = 0.02  # kinematic generator: the detail head's largest change of a unit bone direction
@@ -80,6 +81,8 @@ class ModelConfig:
             raise ConfigError(
                 f"model.smoothing_by applies to the kinematic generator only, not model.kind {self.kind!r}"
             )
+        if self.smoothing_by_body not in ("all", "upper"):
+            raise ConfigError(f"model.smoothing_by_body must be 'all' or 'upper', got {self.smoothing_by_body!r}")
         if self.control_smoothing and len(self.control_smoothing) != self.control:
             raise ConfigError(
                 f"model.control_smoothing has {len(self.control_smoothing)} entries for {self.control} control channels"

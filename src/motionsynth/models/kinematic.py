@@ -110,6 +110,15 @@ class KinematicGenerator(AttentionGenerator):
             if s >= 0:
                 mix[channel, sigmas.index(s)] = 1.0
         self.register_buffer("smoothing_mix", mix, persistent=False)
+        # the outputs the labels' sigmas apply to: all, or the bones of the trunk, head and arms (not the legs,
+        # hips or root) with smoothing_by_body = "upper"
+        lower = ("hip", "knee", "ankle", "foot", "toe")
+        own = [
+            config.smoothing_by_body == "all" or not any(n in skeleton.joint_names[c] for n in lower)
+            for _, c in self.bones
+        ]
+        own = torch.tensor(own + [config.smoothing_by_body == "all"], dtype=torch.float32).repeat_interleave(3)
+        self.register_buffer("smoothing_own", own[:, None], persistent=False)  # (3S + 3, 1)
         t = torch.arange(config.future, dtype=torch.float32)  # 1 at the seam, fading to 0 over seam_ramp frames
         ramp = 0.5 * (1 + torch.cos(torch.pi * t / max(config.seam_ramp, 1))) * (t < config.seam_ramp)
         self.register_buffer("ramp", ramp, persistent=False)
@@ -179,7 +188,8 @@ class KinematicGenerator(AttentionGenerator):
 
     def _low_pass(self, raw: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
         """(B, D, F) outputs through the Gaussian of each sample's labels (``smoothing_by``): the
-        average of the kernels its control channels name, ``model.smoothing``'s where none does."""
+        average of the kernels its control channels name, ``model.smoothing``'s where none does
+        (and, with ``smoothing_by_body = "upper"``, for the legs, hips and root)."""
         pad = self.smoothing.shape[-1] // 2
         padded = nn.functional.pad(raw, (pad, pad), mode="replicate")
         passes = [
@@ -190,7 +200,8 @@ class KinematicGenerator(AttentionGenerator):
         weights = control.to(raw.dtype).clamp_min(0) @ self.smoothing_mix  # (B, K)
         weights[:, 0] += weights.sum(dim=1) <= 0
         weights = weights / weights.sum(dim=1, keepdim=True)
-        return sum(w[:, None, None] * p for w, p in zip(weights.T, passes))
+        mixed = sum(w[:, None, None] * p for w, p in zip(weights.T, passes))
+        return self.smoothing_own * mixed + (1 - self.smoothing_own) * passes[0]
 
     def _positions(self, root: torch.Tensor, directions: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
         """Root (B, F, 3), unnormalised bone directions (B, F, S, 3) and lengths (B, S) ->
