@@ -160,6 +160,32 @@ def test_sequence_critic_scores_any_length_per_sample():
     assert torch.allclose(critic(a, control[:2])[0], critic(b, control[:2])[0])
 
 
+def test_critic_projection_adds_the_controls_embedding_times_the_pooled_features():
+    torch.manual_seed(0)
+    plain = SequenceCritic(ModelConfig(critic_hidden=8))
+    projected = SequenceCritic(ModelConfig(critic_hidden=8, critic_projection=True))
+    projected.load_state_dict(plain.state_dict(), strict=False)  # the same layers, plus the projection
+    motion, control = torch.randn(3, 60, 45), torch.eye(4)[[0, 1, 3]]
+    with torch.no_grad():
+        projected.project.weight.zero_()
+        assert torch.allclose(projected(motion, control), plain(motion, control))
+        projected.project.weight.normal_()
+        frames = torch.cat([motion, 4 * torch.diff(motion, dim=1, prepend=motion[:, :1])], -1)
+        velocity = torch.diff(motion, dim=1, prepend=motion[:, :1])
+        frames = torch.cat([frames, 8 * torch.diff(velocity, dim=1, prepend=velocity[:, :1])], -1).transpose(1, 2)
+        frames = torch.cat([frames, control[:, :, None].expand(-1, -1, 60)], 1)
+        half = projected.to_half(projected.first(frames))
+        quarter = projected.attention(projected.to_quarter(half))
+        pooled = torch.cat([half.mean(2), quarter.mean(2)], 1)
+        expected = plain(motion, control) + (pooled * projected.project.weight[:, [0, 1, 3]].T).sum(1)
+        assert torch.allclose(projected(motion, control), expected, atol=1e-5)
+        # the label now changes the score through the projection, not only through the input channels
+        other = torch.eye(4)[[1, 0, 2]]
+        assert not torch.allclose(
+            projected(motion, other) - plain(motion, other), projected(motion, control) - plain(motion, control)
+        )
+
+
 def test_weight_average_update_count_and_decay_for_n_generator_1_to_11():
     for n_generator in range(1, 12):
         counts = [average_updates(i, n_generator, g) for i in range(3) for g in range(n_generator)]

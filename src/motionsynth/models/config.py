@@ -33,6 +33,7 @@ class ModelConfig:
     residual: bool = False
     critic_hidden: int = 128
     critic_attention: bool = True
+    critic_projection: bool = False  # sequence critic: add a projection of the control onto its pooled features
     classifier_hidden: int = 64
     lstm_hidden: int = 256
     lstm_layers: int = 2

@@ -222,6 +222,9 @@ class SequenceCritic(nn.Module):
     half-rate and a quarter-rate scale; self-attention runs at the quarter rate; each scale has
     its own 1x1 scoring layer, averaged over time, so every seam of a rollout is judged and the
     score does not depend on the length. No batch statistics: the gradient penalty is per sample.
+    ``model.critic_projection`` adds, at each scale, the inner product of a learned embedding of
+    the control vector with the time-averaged features (the projection discriminator of Miyato
+    and Koyama, 2018), so the score says how well the motion fits its label, not only its input.
     """
 
     def __init__(self, config: ModelConfig) -> None:
@@ -237,6 +240,7 @@ class SequenceCritic(nn.Module):
         )
         self.score_half = nn.Conv1d(2 * h, 1, 3, padding=1)
         self.score_quarter = nn.Conv1d(2 * h, 1, 3, padding=1)
+        self.project = nn.Linear(config.control, 4 * h, bias=False) if config.critic_projection else None
 
     def forward(self, motion: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
         check_shape("critic input", motion, (None, None, self.config.channels))
@@ -247,4 +251,8 @@ class SequenceCritic(nn.Module):
         frames = torch.cat([frames, control[:, :, None].expand(-1, -1, motion.shape[1])], dim=1)
         half = self.to_half(self.first(frames))
         quarter = self.attention(self.to_quarter(half))
-        return self.score_half(half).mean(dim=(1, 2)) + self.score_quarter(quarter).mean(dim=(1, 2))
+        score = self.score_half(half).mean(dim=(1, 2)) + self.score_quarter(quarter).mean(dim=(1, 2))
+        if self.project is None:
+            return score
+        pooled = torch.cat([half.mean(dim=2), quarter.mean(dim=2)], dim=1)  # (B, 4h)
+        return score + (self.project(control.to(pooled.dtype)) * pooled).sum(dim=1)
