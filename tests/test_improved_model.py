@@ -170,12 +170,7 @@ def test_critic_projection_adds_the_controls_embedding_times_the_pooled_features
         projected.project.weight.zero_()
         assert torch.allclose(projected(motion, control), plain(motion, control))
         projected.project.weight.normal_()
-        frames = torch.cat([motion, 4 * torch.diff(motion, dim=1, prepend=motion[:, :1])], -1)
-        velocity = torch.diff(motion, dim=1, prepend=motion[:, :1])
-        frames = torch.cat([frames, 8 * torch.diff(velocity, dim=1, prepend=velocity[:, :1])], -1).transpose(1, 2)
-        frames = torch.cat([frames, control[:, :, None].expand(-1, -1, 60)], 1)
-        half = projected.to_half(projected.first(frames))
-        quarter = projected.attention(projected.to_quarter(half))
+        half, quarter = plain.features(motion, control)  # the layers the two critics share
         pooled = torch.cat([half.mean(2), quarter.mean(2)], 1)
         expected = plain(motion, control) + (pooled * projected.project.weight[:, [0, 1, 3]].T).sum(1)
         assert torch.allclose(projected(motion, control), expected, atol=1e-5)

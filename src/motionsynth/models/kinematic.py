@@ -242,7 +242,8 @@ class SequenceCritic(nn.Module):
         self.score_quarter = nn.Conv1d(2 * h, 1, 3, padding=1)
         self.project = nn.Linear(config.control, 4 * h, bias=False) if config.critic_projection else None
 
-    def forward(self, motion: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
+    def features(self, motion: torch.Tensor, control: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The half-rate (B, 2h, T/2) and quarter-rate (B, 2h, T/4) features of (B, T, C) motion."""
         check_shape("critic input", motion, (None, None, self.config.channels))
         check_shape("critic control", control, (motion.shape[0], self.config.control))
         velocity = torch.diff(motion, dim=1, prepend=motion[:, :1])
@@ -250,7 +251,10 @@ class SequenceCritic(nn.Module):
         frames = torch.cat([motion, 4.0 * velocity, 8.0 * acceleration], dim=-1).transpose(1, 2)
         frames = torch.cat([frames, control[:, :, None].expand(-1, -1, motion.shape[1])], dim=1)
         half = self.to_half(self.first(frames))
-        quarter = self.attention(self.to_quarter(half))
+        return half, self.attention(self.to_quarter(half))
+
+    def forward(self, motion: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
+        half, quarter = self.features(motion, control)
         score = self.score_half(half).mean(dim=(1, 2)) + self.score_quarter(quarter).mean(dim=(1, 2))
         if self.project is None:
             return score
