@@ -74,7 +74,9 @@ def test_detail_head_keeps_bones_exact_changes_with_its_noise_and_stays_bounded(
     torch.manual_seed(2)
     config = ModelConfig(kind="kinematic", hidden=16, latent=16, noise=4, smoothing=2.0, detail=3, detail_bound=0.02)
     assert config.noise_inputs == 4 + 3 * 25
-    assert ModelConfig(kind="lstm", noise=4, detail=3).noise_inputs == 0
+    assert ModelConfig(kind="lstm", noise=4).noise_inputs == 0
+    with pytest.raises(ConfigError, match="model.detail applies to the kinematic generator only"):
+        ModelConfig(kind="lstm", detail=3)  # refused, not ignored
     g = KinematicGenerator(config)
     g.set_normaliser(torch.zeros(45), torch.ones(45))
     with torch.no_grad():  # saturate the detail head: every change at its bound
@@ -179,6 +181,22 @@ def test_critic_projection_adds_the_controls_embedding_times_the_pooled_features
         assert not torch.allclose(
             projected(motion, other) - plain(motion, other), projected(motion, control) - plain(motion, control)
         )
+
+
+def test_options_of_a_network_the_run_does_not_build_are_refused_not_ignored():
+    # the sequence critic exists only for train.algorithm 'rollout': the paper's trainer has its own critic
+    with pytest.raises(ConfigError, match="model.critic_projection applies to the sequence critic"):
+        Config.from_toml("paper", ["model.critic_projection=true"])
+    with pytest.raises(ConfigError, match="model.critic_projection applies to the sequence critic"):
+        Config.from_toml("lstm", ["model.critic_projection=true", "train.algorithm='rollout'"])
+    assert Config.from_toml(
+        "paper", ["model.critic_projection=true", "train.algorithm='rollout'"]
+    ).model.critic_projection
+    for setting in ("model.step_bound=0.5", "model.smoothing=2", "model.seam_ramp=3", "model.detail=2"):
+        for preset in ("paper", "lstm", "quickstart"):
+            with pytest.raises(ConfigError, match=f"{setting.split('=')[0]} applies to the kinematic generator only"):
+                Config.from_toml(preset, [setting])
+        assert Config.from_toml("improved", [setting])  # the generator that reads it
 
 
 def test_weight_average_update_count_and_decay_for_n_generator_1_to_11():

@@ -8,6 +8,19 @@ from motionsynth.core.errors import ConfigError
 from motionsynth.core.skeleton import SKELETONS
 
 KINDS = ("attention", "kinematic", "lstm")
+# options that only the kinematic generator reads: set with another kind, they are refused, not ignored
+KINEMATIC_ONLY = (
+    "kinematic_output",
+    "smoothing",
+    "smoothing_by",
+    "smoothing_by_body",
+    "control_smoothing",
+    "detail",
+    "detail_bound",
+    "step_bound",
+    "bound_first",
+    "seam_ramp",
+)
 
 
 @dataclass(frozen=True)
@@ -78,10 +91,13 @@ class ModelConfig:
             raise ConfigError(f"model.smoothing must be between 0 and 10 frames, got {self.smoothing}")
         for item in self.smoothing_by:
             label_smoothing(item)
-        if self.smoothing_by and self.kind != "kinematic":
-            raise ConfigError(
-                f"model.smoothing_by applies to the kinematic generator only, not model.kind {self.kind!r}"
-            )
+        if self.kind != "kinematic":
+            for f in fields(self):
+                if f.name in KINEMATIC_ONLY and getattr(self, f.name) != f.default:
+                    raise ConfigError(
+                        f"model.{f.name} applies to the kinematic generator only (model.kind 'kinematic'), "
+                        f"not model.kind {self.kind!r}"
+                    )
         if self.smoothing_by_body not in ("all", "upper"):
             raise ConfigError(f"model.smoothing_by_body must be 'all' or 'upper', got {self.smoothing_by_body!r}")
         if self.control_smoothing and len(self.control_smoothing) != self.control:

@@ -163,6 +163,12 @@ class Config:
                 f"({m.prior}): replayed seeds are the last prior frames of a rollout (or set train.replay=0)"
             )
 
+        if m.critic_projection and not (m.kind != "lstm" and t.algorithm == "rollout"):
+            raise ConfigError(
+                "model.critic_projection applies to the sequence critic of train.algorithm 'rollout' only, "
+                f"not model.kind {m.kind!r} with train.algorithm {t.algorithm!r}"
+            )
+
     def to_dict(self) -> dict:
         return asdict(self)
 
