@@ -11,12 +11,15 @@ from motionsynth.core.errors import MotionsynthError
 def register(commands: argparse._SubParsersAction) -> None:
     parser = commands.add_parser(
         "train",
-        help="train the Attention WGAN-GP or the LSTM baseline",
+        help="train the improved model, the Attention WGAN-GP as published or the LSTM baseline",
         description="Train on a prepared data set (motionsynth data prepare) into a new numbered run folder under --out, "
         "or continue a run with --resume. Works unchanged under torchrun --nproc-per-node N.",
     )
     parser.add_argument(
-        "--config", default="paper", help="a TOML file or a preset: paper, quickstart, lstm, smoke (default paper)"
+        "--config",
+        default="improved",
+        help="a TOML file or a preset: improved, paper, quickstart, lstm, smoke "
+        "(default improved; paper = Algorithm 1 as published)",
     )
     parser.add_argument("--data", type=Path, help="a prepared data set folder")
     parser.add_argument(
