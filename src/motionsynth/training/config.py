@@ -157,17 +157,22 @@ class Config:
                 f"model.future ({m.future}) must equal model.prior ({m.prior}) for train.algorithm 'paper': "
                 "Algorithm 1 feeds the generator's output back to it as the next seed (train.n_generator > 1)"
             )
-        if m.kind != "lstm" and t.algorithm == "rollout" and t.replay > 0 and t.rollout_chunks * m.future < m.prior:
+        if self.rollout_training and t.replay > 0 and t.rollout_chunks * m.future < m.prior:
             raise ConfigError(
                 f"train.rollout_chunks x model.future ({t.rollout_chunks} x {m.future}) must be at least model.prior "
                 f"({m.prior}): replayed seeds are the last prior frames of a rollout (or set train.replay=0)"
             )
-
-        if m.critic_projection and not (m.kind != "lstm" and t.algorithm == "rollout"):
+        if m.critic_projection and not self.rollout_training:
             raise ConfigError(
                 "model.critic_projection applies to the sequence critic of train.algorithm 'rollout' only, "
                 f"not model.kind {m.kind!r} with train.algorithm {t.algorithm!r}"
             )
+
+    @property
+    def rollout_training(self) -> bool:
+        """Whether the run trains on its own rollouts (training/rollout.py, with the sequence
+        critic): ``train.algorithm = 'rollout'`` for any generator but the LSTM."""
+        return self.model.kind != "lstm" and self.train.algorithm == "rollout"
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -75,8 +75,7 @@ def fit_to_data(config: Config, data: PreparedData) -> tuple[Config, ControlSpec
     if config.model.smoothing_by:
         per_channel = control_smoothing(config.model.smoothing_by, spec)
         config = replace(config, model=replace(config.model, control_smoothing=per_channel))
-    rollout_training = config.model.kind != "lstm" and config.train.algorithm == "rollout"
-    future = config.model.future * (config.train.rollout_chunks if rollout_training else 1)
+    future = config.model.future * (config.train.rollout_chunks if config.rollout_training else 1)
     if config.model.prior + future > data.windows.shape[1]:
         raise ConfigError(
             f"model.prior + future frames ({config.model.prior} + {future}) exceed the prepared windows' "
@@ -109,7 +108,6 @@ def control_smoothing(items: tuple[str, ...], spec: ControlSpec) -> tuple[float,
 def _session(config: Config, data_path: Path, context: Context) -> Session:
     data = load_prepared(data_path)
     config, spec, future = fit_to_data(config, data)
-    rollout_training = config.model.kind != "lstm" and config.train.algorithm == "rollout"
     source = PairSource(
         data, spec, split="train", prior=config.model.prior, future=future,
         pair_stride=config.data.pair_stride, device=context.device,
@@ -120,7 +118,7 @@ def _session(config: Config, data_path: Path, context: Context) -> Session:
     )  # fmt: skip
     if config.model.kind == "lstm":
         trainer: Trainer = SupervisedTrainer(config, source, context)
-    elif rollout_training:
+    elif config.rollout_training:
         trainer = RolloutTrainer(config, source, context, mirror=data.skeleton.mirror, **networks)
     else:
         trainer = AdversarialTrainer(config, source, context, **networks)
