@@ -128,28 +128,6 @@ def test_step_bound_keeps_every_direction_within_its_angle_of_the_seed():
         ModelConfig(kind="kinematic", step_bound=-1.0)
 
 
-def test_step_bound_growth_widens_the_bound_frame_by_frame_into_the_chunk():
-    seed = torch.randn(4, 25, 45) * 0.3
-    bound, growth = 0.1, 0.02  # frame t: each component within 0.1 + 0.02 t
-
-    def turns(**options):  # (25,): the largest turn away from the seed's last direction at each frame
-        g, out = _continued(seed, 5, 0.5, **options)
-        last = g.bone_vectors(seed.view(4, 25, 15, 3)[:, -1:])
-        now = g.bone_vectors(out)
-        cos = (now * last).sum(-1) / (now.norm(dim=-1) * last.norm(dim=-1))
-        return torch.rad2deg(torch.arccos(cos.clamp(-1, 1))).amax(dim=(0, 2)).numpy()
-
-    fixed, widening = turns(step_bound=bound), turns(step_bound=bound, step_bound_growth=growth)
-    b = bound + growth * np.arange(25)
-    assert (widening <= np.degrees(np.arcsin(np.minimum(b * np.sqrt(3), 1.0))) + 1e-3).all()
-    assert np.allclose(widening[0], fixed[0], atol=1e-4)  # the first frame keeps step_bound itself
-    assert widening[-5:].min() > np.degrees(np.arcsin(bound * np.sqrt(3))) + 5  # later frames turn further
-    with pytest.raises(ConfigError, match="model.step_bound_growth widens model.step_bound"):
-        ModelConfig(kind="kinematic", step_bound_growth=0.02)
-    with pytest.raises(ConfigError, match="model.step_bound_growth must be"):
-        ModelConfig(kind="kinematic", step_bound=0.5, step_bound_growth=-0.1)
-
-
 def _bent(bound_first: bool, scale: float) -> tuple[torch.Tensor, torch.Tensor]:
     """A smoothed, bounded generator with large random output weights: its seed's last bone
     directions and its output's, (4, T, 14, 3) unit vectors."""

@@ -18,7 +18,6 @@ KINEMATIC_ONLY = (
     "detail",
     "detail_bound",
     "step_bound",
-    "step_bound_growth",
     "bound_first",
     "seam_ramp",
 )
@@ -61,7 +60,6 @@ class ModelConfig:
     detail: int = 0  # kinematic generator: per-frame noise channels of an unsmoothed, bounded detail head; 0 = off
     detail_bound: float = 0.02  # kinematic generator: the detail head's largest change of a unit bone direction
     step_bound: float = 0.0  # kinematic generator: soft bound (tanh) of each bone-direction output; 0 = unbounded
-    step_bound_growth: float = 0.0  # kinematic generator: how much step_bound widens per frame into a chunk
     bound_first: bool = False  # kinematic generator: apply step_bound before the low-pass instead of after it
     seam_ramp: int = 0  # kinematic generator: frames over which a seam-exact first frame's shift fades; 0 = off
 
@@ -116,10 +114,6 @@ class ModelConfig:
             raise ConfigError(f"model.detail_bound must be in (0, 0.5], got {self.detail_bound}")
         if not 0.0 <= self.step_bound <= 10.0:
             raise ConfigError(f"model.step_bound must be between 0 (off) and 10, got {self.step_bound}")
-        if not 0.0 <= self.step_bound_growth <= 1.0:
-            raise ConfigError(f"model.step_bound_growth must be between 0 and 1 per frame, got {self.step_bound_growth}")
-        if self.step_bound_growth and not self.step_bound:
-            raise ConfigError("model.step_bound_growth widens model.step_bound, which is 0 (off); set model.step_bound too")
         if not 0 <= self.seam_ramp <= self.future:
             raise ConfigError(
                 f"model.seam_ramp must be between 0 (off) and model.future ({self.future}), got {self.seam_ramp}"

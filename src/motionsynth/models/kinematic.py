@@ -141,15 +141,9 @@ class KinematicGenerator(AttentionGenerator):
         """(B, T, J, 3) -> (B, T, S, 3), child minus parent."""
         return positions[..., self.child_index, :] - positions[..., self.parent_index, :]
 
-    def _bounded(self, steps: torch.Tensor, frame_axis: int) -> torch.Tensor:
-        """The soft bound b tanh(x / b) of ``model.step_bound``, componentwise, b widening by
-        ``model.step_bound_growth`` with each frame into the chunk (along ``frame_axis``)."""
-        c = self.config
-        shape = [1] * steps.dim()
-        shape[frame_axis] = steps.shape[frame_axis]
-        b = c.step_bound + c.step_bound_growth * torch.arange(shape[frame_axis], dtype=steps.dtype, device=steps.device)
-        b = b.view(shape)
-        return b * torch.tanh(steps / b)
+    def _bounded(self, steps: torch.Tensor) -> torch.Tensor:
+        """The soft bound b tanh(x / b) of ``model.step_bound``, componentwise."""
+        return self.config.step_bound * torch.tanh(steps / self.config.step_bound)
 
     def forward(self, prior: torch.Tensor, control: torch.Tensor, noise: torch.Tensor | None = None) -> torch.Tensor:
         c = self.config
@@ -161,7 +155,7 @@ class KinematicGenerator(AttentionGenerator):
         raw = self.decoder_out(features)  # (B, 3S + 3, F)
         bones = len(self.bones)
         if c.step_bound and c.bound_first:  # bound, then low-pass: the bound cannot sharpen a turn
-            raw = torch.cat([self._bounded(raw[:, : 3 * bones], 2), raw[:, 3 * bones :]], dim=1)
+            raw = torch.cat([self._bounded(raw[:, : 3 * bones]), raw[:, 3 * bones :]], dim=1)
         if self.smoothing is not None:
             raw = self._low_pass(raw, control)
         raw = raw.transpose(1, 2)  # (B, F, 3S + 3)
@@ -172,7 +166,7 @@ class KinematicGenerator(AttentionGenerator):
         last = units[:, -1]
         steps = raw[..., : 3 * bones].reshape(*raw.shape[:2], bones, 3)
         if c.step_bound and not c.bound_first:  # a soft bound: small outputs pass, none overrides the seed's
-            steps = self._bounded(steps, 1)
+            steps = self._bounded(steps)
         root_steps = raw[..., 3 * bones :] * self.std.view(-1, 3)[self.root]
         if c.detail:  # added after the low-pass, at most detail_bound per unit direction
             per_frame = noise[:, c.noise :].view(len(prior), c.detail, c.future)
