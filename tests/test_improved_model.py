@@ -445,3 +445,26 @@ def test_smoothing_by_names_labels_of_the_data_and_survives_a_checkpoint(prepare
     assert synthesizer.generator.config.control_smoothing == fitted.model.control_smoothing
     assert synthesizer.generator.smoothing.shape[0] == 3  # the kernels of 2, 1 and 0.5 frames
 
+
+def test_speed_term_compares_each_chunks_speed_with_the_real_windows_after_real_seeds_only(prepared):
+    config = Config.from_toml("improved", ["loss.speed=1.0", *SMALL])
+    trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    prior, future, _ = trainer._real()
+    assert float(trainer._speed(prior, future, prior, future)) < 1e-6  # the real continuation itself
+    busy = future.clone()
+    busy[:, 50:75] = future[:, 50:75] + 0.05 * torch.randn_like(future[:, 50:75])  # chunk 3 jitters
+    assert float(trainer._speed(prior, future, prior, busy)) > 0.1
+    still = prior[:, -1:].expand_as(future)  # holds the seed's last pose: log speed far below the real one
+    assert float(trainer._speed(prior, future, prior, still)) > 3.0
+    replayed = prior + 1.0  # seeds from earlier rollouts: no real window to compare with
+    assert float(trainer._speed(prior, future, replayed, still)) == 0.0
+    half = prior.clone()
+    half[::2] += 1.0
+    assert float(trainer._speed(prior, future, half, still)) == pytest.approx(
+        float(trainer._speed(prior[1::2], future[1::2], prior[1::2], still[1::2])), rel=1e-5
+    )
+    assert trainer.generator_step(0, False)["generator/speed"] > 1.0  # an untrained generator holds the pose
+    with pytest.raises(ConfigError, match="loss.speed applies to train.algorithm 'rollout' only"):
+        Config.from_toml("paper", ["loss.speed=1.0"])
+    with pytest.raises(ConfigError, match="loss weights must not be negative"):
+        Config.from_toml("improved", ["loss.speed=-1.0"])

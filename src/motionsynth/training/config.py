@@ -35,6 +35,7 @@ class LossConfig:
     skeleton_form: str = "length"  # "length" (default: docs/deviations.md), "relative", or "vector" (Eq. 9 literally)
     blend_form: str = "position"  # "position" (Eq. 10) or "velocity" (first frame vs the seed's constant-velocity step)
     blend_seams: str = "first"  # rollout trainer: "first" (after the real seed) or "every" seam of a rollout, averaged
+    speed: float = 0.0  # rollout trainer: each chunk's mean joint speed after a real seed against the real window's
 
     def __post_init__(self) -> None:
         if self.skeleton_form not in ("length", "relative", "vector"):
@@ -45,7 +46,7 @@ class LossConfig:
             raise ConfigError(f"loss.blend_form must be 'position' or 'velocity', got {self.blend_form!r}")
         if self.blend_seams not in ("first", "every"):
             raise ConfigError(f"loss.blend_seams must be 'first' or 'every', got {self.blend_seams!r}")
-        if min(self.gradient_penalty, self.skeleton, self.blend, self.classification) < 0:
+        if min(self.gradient_penalty, self.skeleton, self.blend, self.classification, self.speed) < 0:
             raise ConfigError("loss weights must not be negative")
 
 
@@ -161,6 +162,11 @@ class Config:
             raise ConfigError(
                 f"train.rollout_chunks x model.future ({t.rollout_chunks} x {m.future}) must be at least model.prior "
                 f"({m.prior}): replayed seeds are the last prior frames of a rollout (or set train.replay=0)"
+            )
+        if self.loss.speed and not self.rollout_training:
+            raise ConfigError(
+                "loss.speed applies to train.algorithm 'rollout' only (it compares each rolled-out chunk with the "
+                f"real window's), not model.kind {m.kind!r} with train.algorithm {t.algorithm!r}"
             )
         if m.critic_projection and not self.rollout_training:
             raise ConfigError(

@@ -143,6 +143,21 @@ class RolloutTrainer(AdversarialTrainer):
         firsts = [unramped[(s - seeds.shape[1]) // f][:, None] if unramped else sequence[:, s:] for s in starts]
         return sum(losses.blend_loss(sequence[:, :s], z, w.blend_form) for s, z in zip(starts, firsts)) / len(starts)
 
+    def _speed(self, prior: torch.Tensor, future: torch.Tensor, seeds: torch.Tensor, fake: torch.Tensor):
+        """``loss.speed``'s term: over the rollouts from real seeds, the mean absolute difference
+        of log mean joint speed, chunk by chunk, between the rollout and the real window it was
+        seeded from (how still or busy each chunk is, not what it does); 0 when none is real."""
+        f = self.config.model.future
+        fresh = (seeds == prior).flatten(1).all(dim=1)
+        if not fresh.any():
+            return fake.new_zeros(())
+
+        def speeds(frames):  # (B, T, C) normalised -> (B, chunks) mean joint speed, metres per frame
+            steps = self._metres(torch.cat([prior[fresh, -1:], frames[fresh]], 1)).diff(dim=1).norm(dim=-1)
+            return steps.mean(dim=-1).reshape(len(steps), -1, f).mean(dim=-1)
+
+        return ((speeds(fake) + 1e-4).log() - (speeds(future[:, : fake.shape[1]]) + 1e-4).log()).abs().mean()
+
     def classifier_step(self, iteration: int, norms: bool) -> dict:
         _, future, control = self._real()
         chunks, labels = self._chunks(future, control)
@@ -158,7 +173,7 @@ class RolloutTrainer(AdversarialTrainer):
         totals: dict[str, float] = defaultdict(float)
         try:
             for g in range(t.n_generator):
-                prior, _, control = self._real()
+                prior, future, control = self._real()
                 seeds, control = self._seeds(prior, control)
                 generator.unramped_first = [] if ramped else None  # each chunk's own first frame
                 fake = self._rollout(self.wrapped["rollout"], seeds, control)
@@ -170,6 +185,9 @@ class RolloutTrainer(AdversarialTrainer):
                     "classification": losses.classification_loss(classifier(chunks), labels, self.fields),
                 }
                 weights = {"adversarial": 1.0, "blend": w.blend, "classification": w.classification}
+                if w.speed:
+                    terms["speed"] = self._speed(prior, future, seeds, fake)
+                    weights["speed"] = w.speed
                 loss = sum(weights[k] * _finite(v, f"generator {k}", iteration) for k, v in terms.items())
                 self.optimisers["generator"].zero_grad(set_to_none=True)
                 loss.backward()
