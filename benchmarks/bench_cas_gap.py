@@ -1,0 +1,105 @@
+"""Where a model's classification accuracy score (CAS) is lost, from a `motionsynth compare` folder.
+
+For one model of the folder, with the scoreboard's own evaluator (cached) and classifier:
+- the CAS classifier (trained on clips generated from the training subjects' seeds) and its
+  confusion on the held-out real clips, beside the evaluator's accuracy on generated clips;
+- the same classifier trained on the generated clips with the library's marker noise added
+  (2 mm per coordinate, smoothed over 3 frames, as `data/synthetic/library.py` draws it);
+- its recall, and the evaluator's, on held-out real clips in three bands of mean joint speed;
+- the spread of mean joint speed of the generated and the real continuations, per action, and
+  how far a continuation's speed follows its seed's.
+
+    python benchmarks/bench_cas_gap.py DIR [--model improved]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+from scipy.ndimage import uniform_filter1d
+
+from motionsynth.data.prepare import load_prepared
+from motionsynth.data.synthetic.library import NOISE_M, cache_dir
+from motionsynth.evaluation.classify import Pool, Task, train_batched
+from motionsynth.evaluation.recogniser import evaluator_of, flat
+from motionsynth.generation import Synthesizer
+from motionsynth.generation.synthesizer import generate_for_windows
+from motionsynth.workflows.compare import presets
+
+
+def speed(clips: np.ndarray) -> np.ndarray:
+    """(N, T, J, 3) metres -> (N,) mean joint speed, metres per frame."""
+    return np.linalg.norm(np.diff(clips.astype(np.float64), axis=1), axis=-1).mean(axis=(1, 2))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("folder", type=Path, help="a finished `motionsynth compare --out` folder")
+    parser.add_argument("--model", default="improved", help="the model's name in that folder")
+    args = parser.parse_args()
+    board = json.loads((args.folder / "scoreboard.json").read_text())
+    p = presets()[board["preset"]["name"]]
+    data_path = Path(board["data"]["source"])
+    prepared = load_prepared(data_path if (data_path / "manifest.json").is_file() else args.folder / "prepared")
+    synthesizer = Synthesizer.from_run(args.folder / board["runs"][args.model])
+    prior = synthesizer.config.model.prior
+    test, train = prepared.select("test"), prepared.select("train")
+    evaluator = evaluator_of(prepared, train, test, "action", prior, p.classifier, cache_dir())
+    real = prepared.windows[test, prior:]
+    y = evaluator.labels(prepared.labels["action"][test])
+    _, on_generated = evaluator.features(flat(generate_for_windows(synthesizer, prepared, test)))
+    print(
+        f"evaluator on held-out real clips {evaluator.accuracy:.3f}, on generated ones {np.mean(on_generated == y):.3f}"
+    )
+    generated = generate_for_windows(synthesizer, prepared, train, seed=7)  # as the scoreboard's CAS
+    labels = evaluator.labels(prepared.labels["action"][train])
+    classes = evaluator.classes
+
+    def trained_on(clips: np.ndarray) -> np.ndarray:
+        pool = Pool(np.concatenate([flat(clips), flat(real)]), np.concatenate([labels, y]), classes)
+        task = Task("generated-only", np.arange(len(clips)), np.arange(len(clips), len(clips) + len(y)), seed=0)
+        return train_batched(pool, [task], p.classifier)[0]
+
+    predicted = trained_on(generated)
+    print(
+        f"CAS {np.mean(predicted == y) / evaluator.accuracy:.3f}; confusion (rows real, columns predicted, {classes}):"
+    )
+    print(np.array([[np.sum((y == i) & (predicted == j)) for j in range(len(classes))] for i in range(len(classes))]))
+    noise = uniform_filter1d(np.random.default_rng(0).normal(0, NOISE_M * np.sqrt(3), generated.shape), 3, axis=1)
+    noisy = trained_on(generated + noise.astype(np.float32))
+    print(
+        f"CAS with {NOISE_M * 1000:g} mm marker noise on the generated clips: {np.mean(noisy == y) / evaluator.accuracy:.3f}"
+    )
+    _, by_evaluator = evaluator.features(flat(real))
+    fps = prepared.fps[test]
+    real_speed = speed(real) * fps
+    edges = np.percentile(real_speed, [100 / 3, 200 / 3])
+    band = np.digitize(real_speed, edges)
+    print(f"recall by speed band (edges {edges[0]:.3f}, {edges[1]:.3f} m/s), generated-trained (real-trained):")
+    for k, c in enumerate(classes):
+        cells = [
+            f"{np.mean(predicted[m] == k):.2f} ({np.mean(by_evaluator[m] == k):.2f}, n {m.sum()})"
+            for m in ((y == k) & (band == b) for b in range(3))
+            if m.any()
+        ]
+        print(f"  {c}: " + " / ".join(cells))
+    actions = prepared.labels["action"][train]
+    g, r = speed(generated) * prepared.fps[train], speed(prepared.windows[train, prior:]) * prepared.fps[train]
+    q = [10, 25, 50, 75, 90]
+    print(f"mean joint speed, m/s, percentiles {q}, generated | real continuations of the training windows:")
+    for a in classes:
+        m = actions == a
+        print(f"  {a}: {np.round(np.percentile(g[m], q), 3)} | {np.round(np.percentile(r[m], q), 3)}")
+    arms = actions != "walk"
+    seed_speed = speed(prepared.windows[train, :prior]) * prepared.fps[train]
+    print(
+        f"correlation of a real continuation's speed with its seed's {np.corrcoef(r[arms], seed_speed[arms])[0, 1]:.2f}, "
+        f"with the generated continuation's {np.corrcoef(r[arms], g[arms])[0, 1]:.2f} (arm actions)"
+    )
+
+
+if __name__ == "__main__":
+    main()
