@@ -23,16 +23,16 @@ from scipy.ndimage import uniform_filter1d
 
 from motionsynth.data.prepare import load_prepared
 from motionsynth.data.synthetic.library import NOISE_M, cache_dir
-from motionsynth.evaluation.classify import Pool, Task, train_batched
+from motionsynth.evaluation import quality
 from motionsynth.evaluation.recogniser import evaluator_of, flat
 from motionsynth.generation import Synthesizer
 from motionsynth.generation.synthesizer import generate_for_windows
-from motionsynth.workflows.compare import presets
+from motionsynth.workflows.compare import generated_only_predictions, presets
 
 
-def speed(clips: np.ndarray) -> np.ndarray:
-    """(N, T, J, 3) metres -> (N,) mean joint speed, metres per frame."""
-    return np.linalg.norm(np.diff(clips.astype(np.float64), axis=1), axis=-1).mean(axis=(1, 2))
+def speed(clips: np.ndarray, fps: np.ndarray) -> np.ndarray:
+    """(N, T, J, 3) metres -> (N,) mean joint speed (m/s), the scoreboard's energy of each clip."""
+    return np.array([quality.energy(clip[None], float(rate)) for clip, rate in zip(clips, fps, strict=True)])
 
 
 def main() -> None:
@@ -59,9 +59,7 @@ def main() -> None:
     classes = evaluator.classes
 
     def trained_on(clips: np.ndarray) -> np.ndarray:
-        pool = Pool(np.concatenate([flat(clips), flat(real)]), np.concatenate([labels, y]), classes)
-        task = Task("generated-only", np.arange(len(clips)), np.arange(len(clips), len(clips) + len(y)), seed=0)
-        return train_batched(pool, [task], p.classifier)[0]
+        return generated_only_predictions(flat(clips), labels, flat(real), y, classes, p.classifier)
 
     predicted = trained_on(generated)
     print(
@@ -74,8 +72,7 @@ def main() -> None:
         f"CAS with {NOISE_M * 1000:g} mm marker noise on the generated clips: {np.mean(noisy == y) / evaluator.accuracy:.3f}"
     )
     _, by_evaluator = evaluator.features(flat(real))
-    fps = prepared.fps[test]
-    real_speed = speed(real) * fps
+    real_speed = speed(real, prepared.fps[test])
     edges = np.percentile(real_speed, [100 / 3, 200 / 3])
     band = np.digitize(real_speed, edges)
     print(f"recall by speed band (edges {edges[0]:.3f}, {edges[1]:.3f} m/s), generated-trained (real-trained):")
@@ -87,14 +84,15 @@ def main() -> None:
         ]
         print(f"  {c}: " + " / ".join(cells))
     actions = prepared.labels["action"][train]
-    g, r = speed(generated) * prepared.fps[train], speed(prepared.windows[train, prior:]) * prepared.fps[train]
+    fps = prepared.fps[train]
+    g, r = speed(generated, fps), speed(prepared.windows[train, prior:], fps)
     q = [10, 25, 50, 75, 90]
     print(f"mean joint speed, m/s, percentiles {q}, generated | real continuations of the training windows:")
     for a in classes:
         m = actions == a
         print(f"  {a}: {np.round(np.percentile(g[m], q), 3)} | {np.round(np.percentile(r[m], q), 3)}")
     arms = actions != "walk"
-    seed_speed = speed(prepared.windows[train, :prior]) * prepared.fps[train]
+    seed_speed = speed(prepared.windows[train, :prior], fps)
     print(
         f"correlation of a real continuation's speed with its seed's {np.corrcoef(r[arms], seed_speed[arms])[0, 1]:.2f}, "
         f"with the generated continuation's {np.corrcoef(r[arms], g[arms])[0, 1]:.2f} (arm actions)"

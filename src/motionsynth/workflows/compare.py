@@ -428,9 +428,7 @@ def _classification_accuracy_score(synthesizer, prepared, train_index, real_clip
 
     clips = flat(generate_for_windows(synthesizer, prepared, train_index, seed=7))
     labels = evaluator.labels(prepared.labels["action"][train_index])
-    pool = Pool(np.concatenate([clips, real_clips]), np.concatenate([labels, y]), evaluator.classes)
-    task = Task("generated-only", np.arange(len(clips)), np.arange(len(clips), len(clips) + len(y)), seed=0)
-    (predicted,) = train_batched(pool, [task], p.classifier)
+    predicted = generated_only_predictions(clips, labels, real_clips, y, evaluator.classes, p.classifier)
     accuracy = float(np.mean(predicted == y))
     recall = recall_per_class(predicted, y, evaluator.classes)
     return {
@@ -440,6 +438,14 @@ def _classification_accuracy_score(synthesizer, prepared, train_index, real_clip
         "per_action": {c: recall[c] / max(evaluator.recall[c], 1e-12) for c in evaluator.classes},
         "per_action_recall": recall,
     }
+
+
+def generated_only_predictions(clips, labels, real_clips, y, classes, classifier: ClassifierConfig) -> np.ndarray:
+    """The CAS classifier's predictions for ``real_clips``: trained on the (N, T, C) generated
+    ``clips`` with their ``labels`` only (seed 0)."""
+    pool = Pool(np.concatenate([clips, real_clips]), np.concatenate([labels, y]), classes)
+    task = Task("generated-only", np.arange(len(clips)), np.arange(len(clips), len(clips) + len(y)), seed=0)
+    return train_batched(pool, [task], classifier)[0]
 
 
 def rollout_measures(
