@@ -468,3 +468,29 @@ def test_speed_term_compares_each_chunks_speed_with_the_real_windows_after_real_
         Config.from_toml("paper", ["loss.speed=1.0"])
     with pytest.raises(ConfigError, match="loss weights must not be negative"):
         Config.from_toml("improved", ["loss.speed=-1.0"])
+
+
+def test_contact_term_counts_only_ground_sliding_beyond_the_real_windows_after_real_seeds(prepared):
+    config = Config.from_toml("improved", ["loss.contact=1.0", *SMALL])
+    trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    prior, future, _ = trainer._real()
+    assert float(trainer._contact(prior, future, prior, future)) == 0.0  # the real continuation itself
+    metres = trainer._metres(future)
+    slid = metres.clone()
+    slid[..., 0] += 0.02 * torch.arange(future.shape[1], dtype=future.dtype)[:, None]  # glides 2 cm a frame
+    as_frames = lambda m: (m.flatten(2) - trainer.mean) / trainer.std  # noqa: E731
+    gliding = float(trainer._contact(prior, future, prior, as_frames(slid)))
+    ground = trainer._metres(prior)[:, :, trainer.ankles, 2].amin(dim=(1, 2))
+    feet = metres[:, :, trainer.ankles, 2] - ground[:, None, None] < 0.05
+    share = float((feet[:, 1:] & feet[:, :-1]).float().mean())  # steps with an ankle on the ground
+    assert share > 0.2 and gliding > 0.5 * 2.0 * share  # about 2 cm on every step a foot is down
+    lifted = slid.clone()
+    lifted[..., 2] += 1.0  # the same glide a metre up in the air: no foot on the ground
+    assert float(trainer._contact(prior, future, prior, as_frames(lifted))) == 0.0
+    replayed = prior + 1.0  # seeds from earlier rollouts: no real window to compare with
+    assert float(trainer._contact(prior, future, replayed, as_frames(slid))) == 0.0
+    assert "generator/contact" in trainer.generator_step(0, False)
+    with pytest.raises(ConfigError, match="loss.contact applies to train.algorithm 'rollout' only"):
+        Config.from_toml("paper", ["loss.contact=1.0"])
+    with pytest.raises(ConfigError, match="loss weights must not be negative"):
+        Config.from_toml("improved", ["loss.contact=-1.0"])

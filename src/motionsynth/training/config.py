@@ -36,6 +36,7 @@ class LossConfig:
     blend_form: str = "position"  # "position" (Eq. 10) or "velocity" (first frame vs the seed's constant-velocity step)
     blend_seams: str = "first"  # rollout trainer: "first" (after the real seed) or "every" seam of a rollout, averaged
     speed: float = 0.0  # rollout trainer: each chunk's mean joint speed after a real seed against the real window's
+    contact: float = 0.0  # rollout trainer: ankles sliding on the ground faster than in the real window
 
     def __post_init__(self) -> None:
         if self.skeleton_form not in ("length", "relative", "vector"):
@@ -46,7 +47,7 @@ class LossConfig:
             raise ConfigError(f"loss.blend_form must be 'position' or 'velocity', got {self.blend_form!r}")
         if self.blend_seams not in ("first", "every"):
             raise ConfigError(f"loss.blend_seams must be 'first' or 'every', got {self.blend_seams!r}")
-        if min(self.gradient_penalty, self.skeleton, self.blend, self.classification, self.speed) < 0:
+        if min(self.gradient_penalty, self.skeleton, self.blend, self.classification, self.speed, self.contact) < 0:
             raise ConfigError("loss weights must not be negative")
 
 
@@ -163,11 +164,12 @@ class Config:
                 f"train.rollout_chunks x model.future ({t.rollout_chunks} x {m.future}) must be at least model.prior "
                 f"({m.prior}): replayed seeds are the last prior frames of a rollout (or set train.replay=0)"
             )
-        if self.loss.speed and not self.rollout_training:
-            raise ConfigError(
-                "loss.speed applies to train.algorithm 'rollout' only (it compares each rolled-out chunk with the "
-                f"real window's), not model.kind {m.kind!r} with train.algorithm {t.algorithm!r}"
-            )
+        for term in ("speed", "contact"):
+            if getattr(self.loss, term) and not self.rollout_training:
+                raise ConfigError(
+                    f"loss.{term} applies to train.algorithm 'rollout' only (it compares each rollout with the "
+                    f"real window's), not model.kind {m.kind!r} with train.algorithm {t.algorithm!r}"
+                )
         if m.critic_projection and not self.rollout_training:
             raise ConfigError(
                 "model.critic_projection applies to the sequence critic of train.algorithm 'rollout' only, "

@@ -33,17 +33,29 @@ from motionsynth.training.distributed import Context
 from motionsynth.training.source import PairSource
 from motionsynth.training.trainers import AdversarialTrainer, _finite, _frozen, _gradient_norm, average_updates
 
+CONTACT_HEIGHT = 0.05  # metres above the seed's lowest ankle: a foot on the ground (the scoreboard's skating measure)
+
 
 class RolloutTrainer(AdversarialTrainer):
     kind = "rollout"
     critic_class = SequenceCritic
 
     def __init__(
-        self, config: Config, source: PairSource, context: Context, *, mirror: Sequence[int], **networks
+        self,
+        config: Config,
+        source: PairSource,
+        context: Context,
+        *,
+        mirror: Sequence[int],
+        ankles: Sequence[int] = (),
+        **networks,
     ) -> None:
         """``networks``: AdversarialTrainer's keywords (bones, mean, std, fields); ``mirror``: the
-        skeleton's left/right joint map."""
+        skeleton's left/right joint map; ``ankles``: its ankle joints (``loss.contact``)."""
         super().__init__(config, source, context, **networks)
+        if config.loss.contact and not ankles:
+            raise TrainingError("loss.contact needs a skeleton with ankle joints (left_ankle, right_ankle)")
+        self.ankles = list(ankles)
         t = config.train
         expected = config.model.prior + t.rollout_chunks * config.model.future
         if source.prior + source.future != expected:
@@ -158,6 +170,26 @@ class RolloutTrainer(AdversarialTrainer):
 
         return ((speeds(fake) + 1e-4).log() - (speeds(future[:, : fake.shape[1]]) + 1e-4).log()).abs().mean()
 
+    def _contact(self, prior: torch.Tensor, future: torch.Tensor, seeds: torch.Tensor, fake: torch.Tensor):
+        """``loss.contact``'s term: over the rollouts from real seeds, how much faster than in the
+        real window the ankles slide while near the ground (within CONTACT_HEIGHT of the seed's
+        lowest ankle in both frames of a step), in centimetres per frame, as max(0, generated -
+        real) per sample: a real walk's stance foot moves in the body frame, an arm action's
+        stands; 0 when no seed is real."""
+        fresh = (seeds == prior).flatten(1).all(dim=1)
+        if not fresh.any():
+            return fake.new_zeros(())
+        ground = self._metres(prior[fresh])[:, :, self.ankles, 2].amin(dim=(1, 2))
+
+        def sliding(frames):  # (B, T, C) normalised -> (B,) mean horizontal ankle step in contact, cm per frame
+            feet = self._metres(torch.cat([prior[fresh, -1:], frames[fresh]], 1))[:, :, self.ankles]
+            low = feet[..., 2] - ground[:, None, None] < CONTACT_HEIGHT
+            contact = (low[:, 1:] & low[:, :-1]).to(feet.dtype)
+            steps = (feet[:, 1:, :, :2] - feet[:, :-1, :, :2]).square().sum(dim=-1).add(1e-12).sqrt()
+            return 100.0 * (contact * steps).mean(dim=(1, 2))
+
+        return (sliding(fake) - sliding(future[:, : fake.shape[1]])).clamp_min(0).mean()
+
     def classifier_step(self, iteration: int, norms: bool) -> dict:
         _, future, control = self._real()
         chunks, labels = self._chunks(future, control)
@@ -188,6 +220,9 @@ class RolloutTrainer(AdversarialTrainer):
                 if w.speed:
                     terms["speed"] = self._speed(prior, future, seeds, fake)
                     weights["speed"] = w.speed
+                if w.contact:
+                    terms["contact"] = self._contact(prior, future, seeds, fake)
+                    weights["contact"] = w.contact
                 loss = sum(weights[k] * _finite(v, f"generator {k}", iteration) for k, v in terms.items())
                 self.optimisers["generator"].zero_grad(set_to_none=True)
                 loss.backward()
