@@ -53,6 +53,12 @@ class Skeleton:
     def num_joints(self) -> int:
         return len(self.joint_names)
 
+    @property
+    def ankles(self) -> list[int]:
+        """Indices of ``left_ankle`` and ``right_ankle`` where the skeleton has them (foot
+        contact and skating are measured on these)."""
+        return [self.joint_names.index(n) for n in ("left_ankle", "right_ankle") if n in self.joint_names]
+
     def index(self, joint_name: str) -> int:
         """Index of a joint by name; a :class:`LabelError` lists the valid names."""
         try:

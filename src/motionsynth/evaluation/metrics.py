@@ -7,6 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from motionsynth.core.skeleton import bone_lengths
+from motionsynth.evaluation.quality import CONTACT_HEIGHT
 
 
 def bone_length_error(generated: np.ndarray, reference: np.ndarray, bones: Sequence[tuple[int, int]]) -> float:
@@ -57,7 +58,7 @@ def per_second_diagnostics(motion, reference_lengths: np.ndarray | None = None) 
     lengths = bone_lengths(p, s.bones)
     reference = lengths[:step].mean(axis=0) if reference_lengths is None else reference_lengths
     speed = np.linalg.norm(np.diff(p, axis=0), axis=-1).mean(axis=-1) * fps
-    ankles = [s.index(n) for n in ("left_ankle", "right_ankle") if n in s.joint_names]
+    ankles = s.ankles
     rows = []
     for second, start in enumerate(range(0, len(p) - step + 1, step)):
         window = slice(start, start + step)
@@ -134,13 +135,13 @@ def jitter(positions: np.ndarray, fps: float) -> dict:
     }  # fewer than 3 (4) frames: undefined
 
 
-def foot_skating(positions: np.ndarray, fps: float, skeleton, contact_height: float = 0.05) -> float:
+def foot_skating(positions: np.ndarray, fps: float, skeleton, contact_height: float = CONTACT_HEIGHT) -> float:
     """Mean horizontal ankle speed (m/s) over the frames where that ankle is in ground contact:
     within ``contact_height`` of the motion's lowest ankle height. Zero for planted feet.
     (In the canonical body frame the pelvis stays over the origin, so a real stance foot moves
     back at walking speed: compare generated with real values, not with zero.)"""
     p = np.asarray(positions, np.float64)
-    ankles = [skeleton.index(n) for n in ("left_ankle", "right_ankle") if n in skeleton.joint_names]
+    ankles = skeleton.ankles
     if not ankles:
         return float("nan")
     feet = p[:, :, ankles]  # (N, T, 2, 3)

@@ -11,6 +11,8 @@ import numpy as np
 from motionsynth.core.skeleton import bone_lengths
 from motionsynth.evaluation.standard import fid
 
+CONTACT_HEIGHT = 0.05  # metres above the lowest ankle: a foot on the ground (skating, and training's loss.contact)
+
 
 def pairs_without_replacement(count: int, pairs: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """``pairs`` pairs of distinct items, no item used twice (fewer pairs if too few items)."""
@@ -71,7 +73,7 @@ def skating_ratio(
     fps: float,
     skeleton,
     ground: np.ndarray | None = None,
-    height: float = 0.05,
+    height: float = CONTACT_HEIGHT,
     speed: float = 0.5,
 ) -> float:
     """GMD's foot-skating ratio adapted to our data: the share of frame pairs in which an ankle
@@ -81,8 +83,7 @@ def skating_ratio(
     the real seed, so a sinking figure cannot define its own floor), Z is up, and speeds use
     the motion's frame rate."""
     p = np.asarray(positions, np.float64)
-    ankles = [skeleton.index(n) for n in ("left_ankle", "right_ankle") if n in skeleton.joint_names]
-    feet = p[:, :, ankles]  # (N, T, 2, 3)
+    feet = p[:, :, skeleton.ankles]  # (N, T, 2, 3)
     floor = feet[..., 2].min(axis=(1, 2)) if ground is None else np.asarray(ground, np.float64)
     low = feet[..., 2] - floor[:, None, None] < height  # (N, T, 2)
     contact = low[:, 1:] & low[:, :-1]

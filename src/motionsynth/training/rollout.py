@@ -26,14 +26,13 @@ import torch
 from torch.nn.parallel import DistributedDataParallel
 
 from motionsynth.core.errors import TrainingError
+from motionsynth.evaluation.quality import CONTACT_HEIGHT
 from motionsynth.models import Rollout, SequenceCritic
 from motionsynth.training import losses
 from motionsynth.training.config import Config
 from motionsynth.training.distributed import Context
 from motionsynth.training.source import PairSource
 from motionsynth.training.trainers import AdversarialTrainer, _finite, _frozen, _gradient_norm, average_updates
-
-CONTACT_HEIGHT = 0.05  # metres above the seed's lowest ankle: a foot on the ground (the scoreboard's skating measure)
 
 
 class RolloutTrainer(AdversarialTrainer):
@@ -155,40 +154,56 @@ class RolloutTrainer(AdversarialTrainer):
         firsts = [unramped[(s - seeds.shape[1]) // f][:, None] if unramped else sequence[:, s:] for s in starts]
         return sum(losses.blend_loss(sequence[:, :s], z, w.blend_form) for s, z in zip(starts, firsts)) / len(starts)
 
+    def _after_real_seeds(self, prior: torch.Tensor, future: torch.Tensor, seeds: torch.Tensor, fake: torch.Tensor):
+        """The rollouts from real seeds (not replayed ones) beside the real windows they were
+        seeded from, in metres: (seed, generated, real), the latter two with the seed's last
+        frame in front so their first step is the seam; None when no seed is real."""
+        fresh = (seeds == prior).flatten(1).all(dim=1)
+        if not fresh.any():
+            return None
+        last = prior[fresh, -1:]
+
+        def metres(frames):
+            return self._metres(torch.cat([last, frames[fresh]], 1))
+
+        return self._metres(prior[fresh]), metres(fake), metres(future[:, : fake.shape[1]])
+
     def _speed(self, prior: torch.Tensor, future: torch.Tensor, seeds: torch.Tensor, fake: torch.Tensor):
         """``loss.speed``'s term: over the rollouts from real seeds, the mean absolute difference
         of log mean joint speed, chunk by chunk, between the rollout and the real window it was
         seeded from (how still or busy each chunk is, not what it does); 0 when none is real."""
-        f = self.config.model.future
-        fresh = (seeds == prior).flatten(1).all(dim=1)
-        if not fresh.any():
+        pieces = self._after_real_seeds(prior, future, seeds, fake)
+        if pieces is None:
             return fake.new_zeros(())
+        _, generated, real = pieces
+        f = self.config.model.future
 
-        def speeds(frames):  # (B, T, C) normalised -> (B, chunks) mean joint speed, metres per frame
-            steps = self._metres(torch.cat([prior[fresh, -1:], frames[fresh]], 1)).diff(dim=1).norm(dim=-1)
+        def speeds(positions):  # (B, 1 + T, J, 3) metres -> (B, chunks) mean joint speed, metres per frame
+            steps = positions.diff(dim=1).norm(dim=-1)
             return steps.mean(dim=-1).reshape(len(steps), -1, f).mean(dim=-1)
 
-        return ((speeds(fake) + 1e-4).log() - (speeds(future[:, : fake.shape[1]]) + 1e-4).log()).abs().mean()
+        return ((speeds(generated) + 1e-4).log() - (speeds(real) + 1e-4).log()).abs().mean()
 
     def _contact(self, prior: torch.Tensor, future: torch.Tensor, seeds: torch.Tensor, fake: torch.Tensor):
         """``loss.contact``'s term: over the rollouts from real seeds, how much faster than in the
-        real window the ankles slide while near the ground (within CONTACT_HEIGHT of the seed's
-        lowest ankle in both frames of a step), in centimetres per frame, as max(0, generated -
-        real) per sample: a real walk's stance foot moves in the body frame, an arm action's
-        stands; 0 when no seed is real."""
-        fresh = (seeds == prior).flatten(1).all(dim=1)
-        if not fresh.any():
+        real window the ankles slide while near the ground (within quality.CONTACT_HEIGHT of the
+        seed's lowest ankle in both frames of a step), in centimetres per frame, as max(0,
+        generated - real) per sample: a real walk's stance foot moves in the body frame, an arm
+        action's stands; 0 when no seed is real."""
+        pieces = self._after_real_seeds(prior, future, seeds, fake)
+        if pieces is None:
             return fake.new_zeros(())
-        ground = self._metres(prior[fresh])[:, :, self.ankles, 2].amin(dim=(1, 2))
+        seed, generated, real = pieces
+        ground = seed[:, :, self.ankles, 2].amin(dim=(1, 2))
 
-        def sliding(frames):  # (B, T, C) normalised -> (B,) mean horizontal ankle step in contact, cm per frame
-            feet = self._metres(torch.cat([prior[fresh, -1:], frames[fresh]], 1))[:, :, self.ankles]
+        def sliding(positions):  # (B, 1 + T, J, 3) metres -> (B,) mean horizontal ankle step in contact, cm per frame
+            feet = positions[:, :, self.ankles]
             low = feet[..., 2] - ground[:, None, None] < CONTACT_HEIGHT
             contact = (low[:, 1:] & low[:, :-1]).to(feet.dtype)
             steps = (feet[:, 1:, :, :2] - feet[:, :-1, :, :2]).square().sum(dim=-1).add(1e-12).sqrt()
             return 100.0 * (contact * steps).mean(dim=(1, 2))
 
-        return (sliding(fake) - sliding(future[:, : fake.shape[1]])).clamp_min(0).mean()
+        return (sliding(generated) - sliding(real)).clamp_min(0).mean()
 
     def classifier_step(self, iteration: int, norms: bool) -> dict:
         _, future, control = self._real()

@@ -119,8 +119,9 @@ def _session(config: Config, data_path: Path, context: Context) -> Session:
     if config.model.kind == "lstm":
         trainer: Trainer = SupervisedTrainer(config, source, context)
     elif config.rollout_training:
-        ankles = [data.skeleton.index(n) for n in ("left_ankle", "right_ankle") if n in data.skeleton.joint_names]
-        trainer = RolloutTrainer(config, source, context, mirror=data.skeleton.mirror, ankles=ankles, **networks)
+        trainer = RolloutTrainer(
+            config, source, context, mirror=data.skeleton.mirror, ankles=data.skeleton.ankles, **networks
+        )
     else:
         trainer = AdversarialTrainer(config, source, context, **networks)
     return Session(config, data, spec, source, trainer, context)

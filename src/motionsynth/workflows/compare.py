@@ -466,7 +466,7 @@ def rollout_measures(
     early = positions[:, second : 5 * second]
     late = positions[:, -5 * second :]
     window = prepared.windows.shape[1] - c.prior
-    ground = seed_part[:, :, [skeleton.index("left_ankle"), skeleton.index("right_ankle")], 2].min(axis=(1, 2))
+    ground = seed_part[:, :, skeleton.ankles, 2].min(axis=(1, 2))
     real_segments = flat(prepared.windows[index, c.prior :])
     npss_early = quality.npss(flat(quality.segments(positions, c.prior, 5 * second, window)), real_segments)
     npss_late = quality.npss(
