@@ -433,8 +433,11 @@ def test_smoothing_by_names_labels_of_the_data_and_survives_a_checkpoint(prepare
     fitted, spec, _ = fit_to_data(config, load_prepared(prepared))
     expected = {"knock": 1.0, "lift": 0.5}
     assert fitted.model.control_smoothing == tuple(expected.get(v, -1.0) for v in spec.vocab["action"])
-    with pytest.raises(ConfigError, match="'run', which no control label is; the labels are: "):
-        fit_to_data(Config.from_toml("improved", ["model.smoothing_by=run=1"]), load_prepared(prepared))
+    with pytest.warns(UserWarning, match="no label 'run', so that item is skipped; the labels are: "):
+        partly, _, _ = fit_to_data(
+            Config.from_toml("improved", ["model.smoothing_by=run=1,knock=1"]), load_prepared(prepared)
+        )
+    assert partly.model.control_smoothing == tuple(1.0 if v == "knock" else -1.0 for v in spec.vocab["action"])
     for bad in ("knock", "knock=x", "knock=11"):
         with pytest.raises(ConfigError, match="model.smoothing_by items must be label=sigma"):
             Config.from_toml("improved", [f"model.smoothing_by={bad}"])

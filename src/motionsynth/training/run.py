@@ -18,6 +18,7 @@ import json
 import os
 import re
 import time
+import warnings
 from collections import defaultdict
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -90,18 +91,24 @@ def fit_to_data(config: Config, data: PreparedData) -> tuple[Config, ControlSpec
 
 def control_smoothing(items: tuple[str, ...], spec: ControlSpec) -> tuple[float, ...]:
     """``model.smoothing_by``'s "label=sigma" items -> a sigma per control channel (-1 where
-    no item names that channel's label); a label no control field has is a ConfigError."""
-    per_channel = [-1.0] * spec.size
+    no item names that channel's label). An item whose label the data has not is skipped with
+    a warning that lists the data's labels: a preset cannot know a user's labels."""
+    per_channel, absent = [-1.0] * spec.size, []
     for item in items:
         label, sigma = label_smoothing(item)
         hits = [
             block.start + spec.vocab[f].index(label) for f, block in spec.slices().items() if label in spec.vocab[f]
         ]
-        if not hits:
-            known = ", ".join(v for f in spec.fields for v in spec.vocab[f])
-            raise ConfigError(f"model.smoothing_by names {label!r}, which no control label is; the labels are: {known}")
+        absent += [label] if not hits else []
         for channel in hits:
             per_channel[channel] = sigma
+    if absent:
+        known = ", ".join(v for f in spec.fields for v in spec.vocab[f])
+        warnings.warn(
+            f"model.smoothing_by: this data has no label {', '.join(map(repr, absent))}, so "
+            f"{'that item is' if len(absent) == 1 else 'those items are'} skipped; the labels are: {known}",
+            stacklevel=2,
+        )
     return tuple(per_channel)
 
 
