@@ -11,6 +11,8 @@ import numpy as np
 
 from motionsynth.core.errors import LabelError
 
+CONTACT_HEIGHT = 0.05  # metres above the lowest ankle: a foot on the ground (foot skating, and training's loss.contact)
+
 
 @dataclass(frozen=True)
 class Skeleton:

@@ -6,8 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from motionsynth.core.skeleton import bone_lengths
-from motionsynth.evaluation.quality import CONTACT_HEIGHT
+from motionsynth.core.skeleton import CONTACT_HEIGHT, bone_lengths
 
 
 def bone_length_error(generated: np.ndarray, reference: np.ndarray, bones: Sequence[tuple[int, int]]) -> float:

@@ -8,10 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from motionsynth.core.skeleton import bone_lengths
+from motionsynth.core.skeleton import CONTACT_HEIGHT, bone_lengths
 from motionsynth.evaluation.standard import fid
-
-CONTACT_HEIGHT = 0.05  # metres above the lowest ankle: a foot on the ground (skating, and training's loss.contact)
 
 
 def pairs_without_replacement(count: int, pairs: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:

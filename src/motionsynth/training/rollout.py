@@ -26,7 +26,7 @@ import torch
 from torch.nn.parallel import DistributedDataParallel
 
 from motionsynth.core.errors import TrainingError
-from motionsynth.evaluation.quality import CONTACT_HEIGHT
+from motionsynth.core.skeleton import CONTACT_HEIGHT
 from motionsynth.models import Rollout, SequenceCritic
 from motionsynth.training import losses
 from motionsynth.training.config import Config
@@ -186,7 +186,7 @@ class RolloutTrainer(AdversarialTrainer):
 
     def _contact(self, prior: torch.Tensor, future: torch.Tensor, seeds: torch.Tensor, fake: torch.Tensor):
         """``loss.contact``'s term: over the rollouts from real seeds, how much faster than in the
-        real window the ankles slide while near the ground (within quality.CONTACT_HEIGHT of the
+        real window the ankles slide while near the ground (within CONTACT_HEIGHT of the
         seed's lowest ankle in both frames of a step), in centimetres per frame, as max(0,
         generated - real) per sample: a real walk's stance foot moves in the body frame, an arm
         action's stands; 0 when no seed is real."""
