@@ -48,8 +48,8 @@ def test_quickstart_end_to_end_with_tiny_networks(tmp_path, capsys):
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="measured 2026-12-18: the 30 s acceleration check fails for knock, lift and throw (0.33-0.41x real; "
-    "real windows carry marker noise, docs/improved-model.md) and walking (1.60x); every other check passes",
+    reason="measured 2026-12-20: the 30 s acceleration check fails for walking (1.60x real; knock, lift and throw "
+    "0.77-0.86x, in their goal); every other check passes",
 )
 def test_quickstart_preset_meets_its_checks(tmp_path):
     """The real main job (about 6 minutes on 2 cores): every check of the quickstart, against
