@@ -449,22 +449,30 @@ def test_smoothing_by_names_labels_of_the_data_and_survives_a_checkpoint(prepare
     assert synthesizer.generator.smoothing.shape[0] == 3  # the kernels of 2, 1 and 0.5 frames
 
 
+def _term(trainer, name):
+    """The rollout trainer's ``name`` term as the generator step calls it, on (prior, future,
+    seeds, fake)."""
+    term = getattr(trainer, f"_{name}")
+    return lambda prior, future, seeds, fake: term(trainer._after_real_seeds(prior, future, seeds, fake), fake)
+
+
 def test_speed_term_compares_each_chunks_speed_with_the_real_windows_after_real_seeds_only(prepared):
     config = Config.from_toml("improved", ["loss.speed=1.0", *SMALL])
     trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    speed = _term(trainer, "speed")
     prior, future, _ = trainer._real()
-    assert float(trainer._speed(prior, future, prior, future)) < 1e-6  # the real continuation itself
+    assert float(speed(prior, future, prior, future)) < 1e-6  # the real continuation itself
     busy = future.clone()
     busy[:, 50:75] = future[:, 50:75] + 0.05 * torch.randn_like(future[:, 50:75])  # chunk 3 jitters
-    assert float(trainer._speed(prior, future, prior, busy)) > 0.1
+    assert float(speed(prior, future, prior, busy)) > 0.1
     still = prior[:, -1:].expand_as(future)  # holds the seed's last pose: log speed far below the real one
-    assert float(trainer._speed(prior, future, prior, still)) > 3.0
+    assert float(speed(prior, future, prior, still)) > 3.0
     replayed = prior + 1.0  # seeds from earlier rollouts: no real window to compare with
-    assert float(trainer._speed(prior, future, replayed, still)) == 0.0
+    assert float(speed(prior, future, replayed, still)) == 0.0
     half = prior.clone()
     half[::2] += 1.0
-    assert float(trainer._speed(prior, future, half, still)) == pytest.approx(
-        float(trainer._speed(prior[1::2], future[1::2], prior[1::2], still[1::2])), rel=1e-5
+    assert float(speed(prior, future, half, still)) == pytest.approx(
+        float(speed(prior[1::2], future[1::2], prior[1::2], still[1::2])), rel=1e-5
     )
     assert trainer.generator_step(0, False)["generator/speed"] > 1.0  # an untrained generator holds the pose
     with pytest.raises(ConfigError, match="loss.speed applies to train.algorithm 'rollout' only"):
@@ -476,23 +484,30 @@ def test_speed_term_compares_each_chunks_speed_with_the_real_windows_after_real_
 def test_contact_term_counts_only_ground_sliding_beyond_the_real_windows_after_real_seeds(prepared):
     config = Config.from_toml("improved", ["loss.contact=1.0", *SMALL])
     trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    contact = _term(trainer, "contact")
     prior, future, _ = trainer._real()
-    assert float(trainer._contact(prior, future, prior, future)) == 0.0  # the real continuation itself
+    assert float(contact(prior, future, prior, future)) == 0.0  # the real continuation itself
     metres = trainer._metres(future)
     slid = metres.clone()
     slid[..., 0] += 0.02 * torch.arange(future.shape[1], dtype=future.dtype)[:, None]  # glides 2 cm a frame
     as_frames = lambda m: (m.flatten(2) - trainer.mean) / trainer.std  # noqa: E731
-    gliding = float(trainer._contact(prior, future, prior, as_frames(slid)))
+    gliding = float(contact(prior, future, prior, as_frames(slid)))
     ground = trainer._metres(prior)[:, :, trainer.ankles, 2].amin(dim=(1, 2))
     feet = metres[:, :, trainer.ankles, 2] - ground[:, None, None] < 0.05
     share = float((feet[:, 1:] & feet[:, :-1]).float().mean())  # steps with an ankle on the ground
     assert share > 0.2 and gliding > 0.5 * 2.0 * share  # about 2 cm on every step a foot is down
     lifted = slid.clone()
     lifted[..., 2] += 1.0  # the same glide a metre up in the air: no foot on the ground
-    assert float(trainer._contact(prior, future, prior, as_frames(lifted))) == 0.0
+    assert float(contact(prior, future, prior, as_frames(lifted))) == 0.0
     replayed = prior + 1.0  # seeds from earlier rollouts: no real window to compare with
-    assert float(trainer._contact(prior, future, replayed, as_frames(slid))) == 0.0
+    assert float(contact(prior, future, replayed, as_frames(slid))) == 0.0
     assert "generator/contact" in trainer.generator_step(0, False)
+    both = Config.from_toml("improved", ["loss.contact=1.0", "loss.speed=1.0", *SMALL])
+    trainer = _session(both, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    calls, after = [], trainer._after_real_seeds
+    trainer._after_real_seeds = lambda *a: calls.append(1) or after(*a)
+    terms = trainer.generator_step(0, False)
+    assert len(calls) == 1 and {"generator/contact", "generator/speed"} <= set(terms)  # one set of rollouts for both
     with pytest.raises(ConfigError, match="loss.contact applies to train.algorithm 'rollout' only"):
         Config.from_toml("paper", ["loss.contact=1.0"])
     with pytest.raises(ConfigError, match="loss weights must not be negative"):

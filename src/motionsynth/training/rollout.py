@@ -168,11 +168,10 @@ class RolloutTrainer(AdversarialTrainer):
 
         return self._metres(prior[fresh]), metres(fake), metres(future[:, : fake.shape[1]])
 
-    def _speed(self, prior: torch.Tensor, future: torch.Tensor, seeds: torch.Tensor, fake: torch.Tensor):
-        """``loss.speed``'s term: over the rollouts from real seeds, the mean absolute difference
+    def _speed(self, pieces, fake: torch.Tensor):
+        """``loss.speed``'s term over ``_after_real_seeds``'s pieces: the mean absolute difference
         of log mean joint speed, chunk by chunk, between the rollout and the real window it was
         seeded from (how still or busy each chunk is, not what it does); 0 when none is real."""
-        pieces = self._after_real_seeds(prior, future, seeds, fake)
         if pieces is None:
             return fake.new_zeros(())
         _, generated, real = pieces
@@ -184,13 +183,12 @@ class RolloutTrainer(AdversarialTrainer):
 
         return ((speeds(generated) + 1e-4).log() - (speeds(real) + 1e-4).log()).abs().mean()
 
-    def _contact(self, prior: torch.Tensor, future: torch.Tensor, seeds: torch.Tensor, fake: torch.Tensor):
-        """``loss.contact``'s term: over the rollouts from real seeds, how much faster than in the
+    def _contact(self, pieces, fake: torch.Tensor):
+        """``loss.contact``'s term over ``_after_real_seeds``'s pieces: how much faster than in the
         real window the ankles slide while near the ground (within CONTACT_HEIGHT of the
         seed's lowest ankle in both frames of a step), in centimetres per frame, as max(0,
         generated - real) per sample: a real walk's stance foot moves in the body frame, an arm
         action's stands; 0 when no seed is real."""
-        pieces = self._after_real_seeds(prior, future, seeds, fake)
         if pieces is None:
             return fake.new_zeros(())
         seed, generated, real = pieces
@@ -232,11 +230,12 @@ class RolloutTrainer(AdversarialTrainer):
                     "classification": losses.classification_loss(classifier(chunks), labels, self.fields),
                 }
                 weights = {"adversarial": 1.0, "blend": w.blend, "classification": w.classification}
+                pieces = self._after_real_seeds(prior, future, seeds, fake) if w.speed or w.contact else None
                 if w.speed:
-                    terms["speed"] = self._speed(prior, future, seeds, fake)
+                    terms["speed"] = self._speed(pieces, fake)
                     weights["speed"] = w.speed
                 if w.contact:
-                    terms["contact"] = self._contact(prior, future, seeds, fake)
+                    terms["contact"] = self._contact(pieces, fake)
                     weights["contact"] = w.contact
                 loss = sum(weights[k] * _finite(v, f"generator {k}", iteration) for k, v in terms.items())
                 self.optimisers["generator"].zero_grad(set_to_none=True)
