@@ -46,14 +46,10 @@ def test_quickstart_end_to_end_with_tiny_networks(tmp_path, capsys):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured 2026-12-20: the 30 s acceleration check fails for walking (1.60x real; knock, lift and throw "
-    "0.77-0.86x, in their goal); every other check passes",
-)
+@pytest.mark.timeout(1800)  # the suite's 300 s is for the default tests
 def test_quickstart_preset_meets_its_checks(tmp_path):
-    """The real main job (about 6 minutes on 2 cores): every check of the quickstart, against
-    held-out real data (docs/improved-model.md)."""
+    """The real main job (about 7 minutes on 2 cores): every check of the quickstart, against
+    held-out real data (docs/improved-model.md; all 8 pass since walking's 3-frame smoothing)."""
     report = quickstart(tmp_path, progress=False)
     assert report["all_checks_pass"], report["summary"]
     assert {"viewer", "gif", "pose_strip", "timeline_gif", "timeline_strip"} <= set(report["pictures"])
