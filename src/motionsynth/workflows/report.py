@@ -202,122 +202,108 @@ def _scarcity_protocol(results: dict) -> str:
 
 
 def blocks(results: dict, figures: dict) -> list:
+    """The report as (kind, ...) items, section by section: to_markdown and to_html render them."""
+    sections = (_data_section, _table_section, _scarcity_section, _angle_section, _standard_section,
+                _motion_section, _rollout_section, _settings_section)  # fmt: skip
+    return [item for section in sections for item in section(results, figures)]
+
+
+def _data_section(results: dict, figures: dict) -> list:
     data = results["data"]
     b: list = [("h1", 'motionsynth reproduction of "Adversarial Attention for Human Motion Synthesis"')]
     if data["synthetic"]:
-        b.append(
-            (
-                "p",
-                "**The data are SYNTHETIC**: motionsynth's built-in procedural library, not motion capture. "
-                "Numbers here test the pipeline and the models on data of known structure; they are not the paper's "
-                "experiment, which used the Glasgow Body Movement Library (`--data PATH`).",
-            )
-        )
-    b.append(
-        (
-            "p",
-            f"Data: {data['source']}; {data['windows']} windows of {data['window_frames']} frames from "
-            f"{len(data['subjects'])} subjects (at most {data['windows_per_group_cap']} per subject, action and affect). "
-            f"Preset `{results['preset']['name']}`; classified label: {results['label']}.",
-        )
-    )
+        b.append(("p", "**The data are SYNTHETIC**: motionsynth's built-in procedural library, not motion capture. "
+                       "Numbers here test the pipeline and the models on data of known structure; they are not the "
+                       "paper's experiment, which used the Glasgow Body Movement Library (`--data PATH`)."))  # fmt: skip
+    b.append(("p", f"Data: {data['source']}; {data['windows']} windows of {data['window_frames']} frames from "
+                   f"{len(data['subjects'])} subjects (at most {data['windows_per_group_cap']} per subject, action "
+                   f"and affect). Preset `{results['preset']['name']}`; classified label: {results['label']}."))  # fmt: skip
+    return b
+
+
+def _table_section(results: dict, figures: dict) -> list:
     header, rows, differences = table_one(results)
-    b.append(("h2", "Table I: F1 (%) per class, mean ± std over folds; the paper's numbers in brackets"))
-    b.append(("table", header, rows))
+    b: list = [("h2", "Table I: F1 (%) per class, mean ± std over folds; the paper's numbers in brackets"),
+               ("table", header, rows)]  # fmt: skip
     if differences:
-        b.append(
-            (
-                "p",
-                "Where ours differ from the paper's by more than the paper's own spread (and at least 5 points): "
-                + "; ".join(differences)
-                + ".",
-            )
-        )
+        b.append(("p", "Where ours differ from the paper's by more than the paper's own spread (and at least 5 "
+                       "points): " + "; ".join(differences) + "."))  # fmt: skip
     else:
         b.append(("p", "No cell differs from the paper's by more than the paper's spread (or 5 points)."))
-    b.append(
-        ("h2", "Data scarcity (LOSO): mean per-subject macro F1, paired Wilcoxon signed-rank test over test subjects")
-    )
-    b.append(("p", _scarcity_protocol(results)))
-    b.append(
-        (
-            "table",
-            ["training set", "against", "baseline F1", "F1", "gain (points)", "P", "paper"],
-            scarcity_rows(results),
-        )
-    )
+    return b
+
+
+def _scarcity_section(results: dict, figures: dict) -> list:
+    b: list = [("h2", "Data scarcity (LOSO): mean per-subject macro F1, paired Wilcoxon signed-rank test over test "
+                      "subjects"),
+               ("p", _scarcity_protocol(results)),
+               ("table", ["training set", "against", "baseline F1", "F1", "gain (points)", "P", "paper"],
+                scarcity_rows(results))]  # fmt: skip
     if "fig7" in figures:
         b.append(("img", figures["fig7"], "Fig. 7: per-subject F1 under data scarcity"))
-    b.append(("h2", "Fig. 6: mean joint angle over the generation horizon"))
+    return b
+
+
+def _angle_section(results: dict, figures: dict) -> list:
     seeds = results["evaluation"]["seed_subjects"]
-    b.append(
-        (
-            "p",
-            f"Seeds: every window of the held-out subjects of LOSO generator fold 0 ({', '.join(seeds)}); "
-            "curves per action over the first 2.33 s (the paper's 70 frames at 30 fps; walking's gait cycles are "
-            "resampled to 125 frames, so fewer seconds fit) against the ground-truth continuation, in seconds.",
-        )
-    )
+    b: list = [("h2", "Fig. 6: mean joint angle over the generation horizon"),
+               ("p", f"Seeds: every window of the held-out subjects of LOSO generator fold 0 ({', '.join(seeds)}); "
+                     "curves per action over the first 2.33 s (the paper's 70 frames at 30 fps; walking's gait "
+                     "cycles are resampled to 125 frames, so fewer seconds fit) against the ground-truth "
+                     "continuation, in seconds.")]  # fmt: skip
     if "fig6" in figures:
         b.append(("img", figures["fig6"], "Fig. 6: mean angle and angle error"))
-    b.append(("h2", "Standard metrics (recognition evaluator trained on real motions; mean ± 1.96 std / sqrt(n))"))
+    return b
+
+
+def _standard_section(results: dict, figures: dict) -> list:
     first = next(iter(results["evaluation"]["models"].values()))["standard"]
-    b.append(
-        (
-            "p",
-            f"{first['repetitions']} repetitions over {first['clips']} held-out real clips and their generated "
-            f"continuations. FID: the real clips split at random into halves A and B of {first['fid_set_size']} each; "
-            "floor = FID(A, B), model = FID(continuations of A's seeds, B), so both have the same sample size. "
-            "Diversity from 200 pairs and multimodality from 20 same-class pairs per class, drawn without "
-            "replacement. The evaluator is trained once on the real windows outside LOSO generator fold 0 (cached "
-            f"by data hash); its accuracy on the held-out real clips is {first['evaluator']['accuracy_on_held_out_real']:.3f}.",
-        )
-    )
-    b.append(("table", ["", "FID", "FID / floor", "accuracy", "diversity", "multimodality"], standard_rows(results)))
-    b.append(("h2", "Motion metrics against the ground-truth continuation (per action)"))
-    b.append(
-        (
-            "table",
-            ["", "bone-length error", "foot skating (m/s)", "acceleration (m/s²)", "jerk (m/s³)", "seam jump (m)"],
-            motion_rows(results),
-        )
-    )
-    b.append(("h2", "Long rollouts: 10 s and 30 s of every action"))
+    return [
+        ("h2", "Standard metrics (recognition evaluator trained on real motions; mean ± 1.96 std / sqrt(n))"),
+        ("p", f"{first['repetitions']} repetitions over {first['clips']} held-out real clips and their generated "
+              f"continuations. FID: the real clips split at random into halves A and B of {first['fid_set_size']} "
+              "each; floor = FID(A, B), model = FID(continuations of A's seeds, B), so both have the same sample "
+              "size. Diversity from 200 pairs and multimodality from 20 same-class pairs per class, drawn without "
+              "replacement. The evaluator is trained once on the real windows outside LOSO generator fold 0 "
+              "(cached by data hash); its accuracy on the held-out real clips is "
+              f"{first['evaluator']['accuracy_on_held_out_real']:.3f}."),
+        ("table", ["", "FID", "FID / floor", "accuracy", "diversity", "multimodality"], standard_rows(results)),
+    ]  # fmt: skip
+
+
+def _motion_section(results: dict, figures: dict) -> list:
+    return [
+        ("h2", "Motion metrics against the ground-truth continuation (per action)"),
+        ("table", ["", "bone-length error", "foot skating (m/s)", "acceleration (m/s²)", "jerk (m/s³)",
+                   "seam jump (m)"], motion_rows(results)),
+    ]  # fmt: skip
+
+
+def _rollout_section(results: dict, figures: dict) -> list:
+    b: list = [("h2", "Long rollouts: 10 s and 30 s of every action")]
     for key, entry in results["evaluation"]["models"].items():
+        name = results["models"][key]["name"]
         for horizon, roll in entry["rollouts"].items():
             errors = ", ".join(f"{a} {100 * v:.0f} %" for a, v in roll["bone_length_error_last_5s"].items())
-            b.append(
-                (
-                    "p",
-                    f"{results['models'][key]['name']}, {horizon}: bone-length error in the last 5 s: {errors}; "
-                    f"all values finite: {roll['finite']}.",
-                )
-            )
+            b.append(("p", f"{name}, {horizon}: bone-length error in the last 5 s: {errors}; "
+                           f"all values finite: {roll['finite']}."))  # fmt: skip
             if roll.get("pose_strip"):
-                b.append(("img", roll["pose_strip"], f"{results['models'][key]['name']}, {horizon}"))
-    b.append(("h2", "Settings, seeds and timing"))
+                b.append(("img", roll["pose_strip"], f"{name}, {horizon}"))
+    return b
+
+
+def _settings_section(results: dict, figures: dict) -> list:
     timings = ", ".join(f"{k} {v / 60:.1f} min" for k, v in results["timings_s"].items())
-    b.append(
-        (
-            "p",
-            f"Timings (this session): {timings}. Generator folds: K = {results['preset']['generator_folds']}"
-            f"{' (strict: one per test fold)' if results['strict_generator_folds'] else ''}; a generator that augments a fold "
-            "never trained on a recording of its test windows (k-fold folds hold whole recordings). Classifier seeds are fixed per fold and training set; every setting is in results.json.",
-        )
-    )
-    b.append(
-        (
-            "pre",
-            json.dumps(
-                {
-                    "preset": results["preset"],
-                    "models": {k: v["config"]["train"] for k, v in results["models"].items()},
-                },
-                indent=1,
-            ),
-        )
-    )
-    return b  # fmt: skip
+    strict = " (strict: one per test fold)" if results["strict_generator_folds"] else ""
+    settings = {"preset": results["preset"], "models": {k: v["config"]["train"] for k, v in results["models"].items()}}
+    return [
+        ("h2", "Settings, seeds and timing"),
+        ("p", f"Timings (this session): {timings}. Generator folds: K = {results['preset']['generator_folds']}"
+              f"{strict}; a generator that augments a fold never trained on a recording of its test windows (k-fold "
+              "folds hold whole recordings). Classifier seeds are fixed per fold and training set; every setting is "
+              "in results.json."),
+        ("pre", json.dumps(settings, indent=1)),
+    ]  # fmt: skip
 
 
 def to_markdown(items: list) -> str:
