@@ -237,6 +237,22 @@ def test_every_model_takes_the_seed_and_chunk_length_asked_for():
     assert default == models(PRESETS["fast"], "action")["attention"][1]  # the paper's 25 + 4 x 25 as before
 
 
+def test_classifier_chunks_give_every_rank_the_same_work():
+    from motionsynth.workflows.reproduce.classifiers import even_chunks
+
+    for count, most, world in [(330, 64, 2), (50, 64, 2), (130, 64, 3), (7, 2, 4), (1, 64, 2), (128, 64, 2)]:
+        tasks = list(range(count))
+        chunks = even_chunks(tasks, most, world)
+        sizes = [len(c) for c in chunks]
+        assert [t for c in chunks for t in c] == tasks  # every task once, in order
+        assert max(sizes) <= most and max(sizes) - min(sizes) <= 1, (count, sizes)
+        assert len(chunks) % world == 0 or len(chunks) == count, (count, sizes)
+        shares = [sum(sizes[r::world]) for r in range(world)]
+        assert max(shares) - min(shares) <= -(-len(chunks) // world), (count, shares)
+    assert [len(c) for c in even_chunks(list(range(330)), 64, 2)] == [55] * 6
+    assert even_chunks([], 64, 2) == []
+
+
 def test_torchrun_spreads_generators_and_classifiers_over_ranks(smoke, tmp_path):
     out, results = smoke
     port = str(free_port())
@@ -249,7 +265,8 @@ def test_torchrun_spreads_generators_and_classifiers_over_ranks(smoke, tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
     ranks = {json.loads(p.read_text())["rank"] for p in (tmp_path / "r" / "generators").rglob("done.json")}
     assert ranks == {0, 1}
-    assert {p.name for p in (tmp_path / "r" / "classify" / "parts").iterdir()} >= {"loso-0.npz", "loso-1.npz"}
+    parts = {p.name for p in (tmp_path / "r" / "classify" / "parts").iterdir()}
+    assert parts >= {"loso-0.npz", "loso-1.npz", "kfold-0.npz", "kfold-1.npz"}  # both ranks train in each protocol
     spread = json.loads((tmp_path / "r" / "results.json").read_text())
     for folder in ("generators/kfold/lstm/fold-2", "generators/loso@10%/attention/fold-1"):
         with np.load(tmp_path / "r" / folder / "synthetic.npz") as a, np.load(out / folder / "synthetic.npz") as b:

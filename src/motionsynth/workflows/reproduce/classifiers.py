@@ -133,6 +133,17 @@ def _summary(ctx, protocol, folds, classes, y, meta, predictions, fractions, key
     }  # fmt: skip
 
 
+def even_chunks(tasks: list, most: int, world: int) -> list[list]:
+    """``tasks`` cut into chunks of at most ``most``, as many as a multiple of ``world`` (where
+    there are tasks enough) and of sizes within one of each other, so that every rank trains
+    as many models: 330 tasks on 2 ranks are 6 chunks of 55, not 5 of 64 and one of 10, and
+    50 are two chunks of 25, not one that leaves the second rank idle."""
+    count = -(-len(tasks) // most)
+    count = min(len(tasks), -(-count // world) * world)
+    bounds = np.linspace(0, len(tasks), count + 1).round().astype(int)
+    return [tasks[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+
+
 def _train_spread(ctx: Context, protocol: str, pool: Pool, tasks: list[Task]) -> list[np.ndarray]:
     """The tasks' predictions; under torchrun each rank trains its share of the chunks and the
     ranks swap results through files (a model's result does not depend on its batch-mates)."""
@@ -141,7 +152,7 @@ def _train_spread(ctx: Context, protocol: str, pool: Pool, tasks: list[Task]) ->
         return train_batched(pool, tasks, config, progress=ctx.progress, desc=f"{protocol} classifiers")
     parts = ctx.out / "classify" / "parts"
     parts.mkdir(parents=True, exist_ok=True)
-    chunks = [tasks[i : i + config.chunk] for i in range(0, len(tasks), config.chunk)]
+    chunks = even_chunks(tasks, config.chunk, ctx.world)
     for number in ctx.mine(list(range(len(chunks)))):
         predicted = train_batched(pool, chunks[number], config, progress=ctx.progress and ctx.main)
         write_arrays_atomic(parts / f"{protocol}-{number}.npz", **{f"arr_{i}": p for i, p in enumerate(predicted)})
