@@ -10,6 +10,7 @@ from motionsynth.data.prepare import PrepareOptions, load_prepared, prepare, sav
 from motionsynth.generation import Synthesizer
 from motionsynth.models import KinematicGenerator, ModelConfig, SequenceCritic, rollout
 from motionsynth.models.kinematic import tree_order
+from motionsynth.training import losses
 from motionsynth.training.checkpoint import latest_checkpoint, load_checkpoint
 from motionsynth.training.config import Config
 from motionsynth.training.distributed import Context
@@ -512,3 +513,33 @@ def test_contact_term_counts_only_ground_sliding_beyond_the_real_windows_after_r
         Config.from_toml("paper", ["loss.contact=1.0"])
     with pytest.raises(ConfigError, match="loss weights must not be negative"):
         Config.from_toml("improved", ["loss.contact=-1.0"])
+
+
+def test_diversity_term_pays_for_ignored_noise_and_pairs_the_generator_batch(prepared):
+    x = torch.randn(6, 10, 4)
+    z = torch.randn(6, 2, 3)
+    assert float(losses.diversity_loss(x, x, z, -z, 0.5)) == 0.0  # same output from other noise
+    far = x + 100.0
+    assert float(losses.diversity_loss(x, far, z, -z, 0.5)) == pytest.approx(-0.5)  # capped at the bound
+    ratio = (x - 0.01 * far).abs().flatten(1).mean(1) / (2 * z).abs().flatten(1).mean(1)
+    assert float(losses.diversity_loss(x, 0.01 * far, z, -z, 10.0)) == pytest.approx(-float(ratio.mean()), rel=1e-5)
+    config = Config.from_toml("improved", ["loss.diversity=1.0", *SMALL])
+    trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    batch = torch.arange(7.0)[:, None]
+    assert trainer._paired(batch)[0].flatten().tolist() == [0, 1, 2, 0, 1, 2, 6]
+    seen = []
+    rollout = trainer._rollout
+    trainer._rollout = lambda rolled, seeds, control, noise=None: (
+        seen.append((seeds, noise)) or rollout(rolled, seeds, control, noise)
+    )
+    terms = trainer.generator_step(0, False)
+    seeds, noise = seen[0]
+    h = len(seeds) // 2
+    assert torch.equal(seeds[:h], seeds[h : 2 * h]) and not torch.equal(noise[:h], noise[h : 2 * h])
+    assert -config.loss.diversity_bound <= terms["generator/diversity"] < 0.0
+    with pytest.raises(ConfigError, match="loss.diversity applies to train.algorithm 'rollout' only"):
+        Config.from_toml("paper", ["loss.diversity=1.0"])
+    with pytest.raises(ConfigError, match="loss.diversity needs the generator's noise input"):
+        Config.from_toml("improved", ["loss.diversity=1.0", "model.noise=0"])
+    with pytest.raises(ConfigError, match="loss weights must not be negative"):
+        Config.from_toml("improved", ["loss.diversity_bound=-1.0"])

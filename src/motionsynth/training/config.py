@@ -37,6 +37,8 @@ class LossConfig:
     blend_seams: str = "first"  # rollout trainer: "first" (after the real seed) or "every" seam of a rollout, averaged
     speed: float = 0.0  # rollout trainer: each chunk's mean joint speed after a real seed against the real window's
     contact: float = 0.0  # rollout trainer: ankles sliding on the ground faster than in the real window
+    diversity: float = 0.0  # rollout trainer: pairs of rollouts from one seed with other noise should differ (DSGAN)
+    diversity_bound: float = 0.5  # the most the diversity term asks for: output / noise distance ratio
 
     def __post_init__(self) -> None:
         if self.skeleton_form not in ("length", "relative", "vector"):
@@ -47,7 +49,8 @@ class LossConfig:
             raise ConfigError(f"loss.blend_form must be 'position' or 'velocity', got {self.blend_form!r}")
         if self.blend_seams not in ("first", "every"):
             raise ConfigError(f"loss.blend_seams must be 'first' or 'every', got {self.blend_seams!r}")
-        if min(self.gradient_penalty, self.skeleton, self.blend, self.classification, self.speed, self.contact) < 0:
+        if min(self.gradient_penalty, self.skeleton, self.blend, self.classification, self.speed, self.contact,
+               self.diversity, self.diversity_bound) < 0:  # fmt: skip
             raise ConfigError("loss weights must not be negative")
 
 
@@ -164,12 +167,15 @@ class Config:
                 f"train.rollout_chunks x model.future ({t.rollout_chunks} x {m.future}) must be at least model.prior "
                 f"({m.prior}): replayed seeds are the last prior frames of a rollout (or set train.replay=0)"
             )
-        for term in ("speed", "contact"):
+        for term in ("speed", "contact", "diversity"):
             if getattr(self.loss, term) and not self.rollout_training:
                 raise ConfigError(
-                    f"loss.{term} applies to train.algorithm 'rollout' only (it compares each rollout with the "
-                    f"real window's), not model.kind {m.kind!r} with train.algorithm {t.algorithm!r}"
+                    f"loss.{term} applies to train.algorithm 'rollout' only (it judges the rollouts of its "
+                    f"generator step), not model.kind {m.kind!r} with train.algorithm {t.algorithm!r}"
                 )
+        if self.loss.diversity and not m.noise:
+            raise ConfigError("loss.diversity needs the generator's noise input (model.noise > 0): it asks "
+                              "rollouts from one seed with other noise to differ")  # fmt: skip
         if m.critic_projection and not self.rollout_training:
             raise ConfigError(
                 "model.critic_projection applies to the sequence critic of train.algorithm 'rollout' only, "

@@ -94,6 +94,20 @@ def blend_loss(prior: torch.Tensor, future: torch.Tensor, form: str = "position"
     return (target - future[:, 0]).pow(2).sum(dim=-1).mean()
 
 
+def diversity_loss(
+    first: torch.Tensor, second: torch.Tensor, noise_first: torch.Tensor, noise_second: torch.Tensor, bound: float
+) -> torch.Tensor:
+    """The diversity-sensitive term of DSGAN (Yang et al., ICLR 2019), as a loss to minimise:
+    minus the mean over pairs of min(d(x1, x2) / d(z1, z2), bound), with d the mean absolute
+    difference per pair. Each pair is two outputs of one condition (here: one seed and label)
+    from other noise, so a generator that ignores its noise pays ``bound`` per pair."""
+    check_shape("second", second, tuple(first.shape))
+    check_shape("noise_second", noise_second, tuple(noise_first.shape))
+    outputs = (first - second).abs().flatten(1).mean(dim=1)
+    noises = (noise_first - noise_second).abs().flatten(1).mean(dim=1).clamp_min(1e-6)
+    return -(outputs / noises).clamp(max=bound).mean()
+
+
 def classification_loss(logits: torch.Tensor, control: torch.Tensor, fields: Mapping[str, slice]) -> torch.Tensor:
     """Eq. 11: cross-entropy of the control label, summed over the control vector's fields."""
     check_shape("logits", logits, tuple(control.shape))

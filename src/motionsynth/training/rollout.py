@@ -14,6 +14,9 @@ Differences from Algorithm 1 (training/trainers.py, kept as the paper's):
 - real sequences are mirrored left/right with probability ``train.mirror``;
 - the classifier (Eq. 11) is applied to every 25-frame chunk;
 - the blend term (Eq. 10) can judge every seam of the rollout (``loss.blend_seams``).
+- with ``loss.diversity``, the generator step's second half-batch repeats the first half's
+  seeds with other noise, and the diversity-sensitive term (DSGAN) asks each pair to differ:
+  without it the trained generator all but ignores its noise (docs/improved-model.md).
 Bone lengths need no loss: the kinematic generator cannot change them.
 """
 
@@ -110,10 +113,20 @@ class RolloutTrainer(AdversarialTrainer):
             self.replay_seeds = torch.cat([ends, self.replay_seeds])[:keep]
             self.replay_controls = torch.cat([controls, self.replay_controls])[:keep]
 
-    def _rollout(self, rolled, seeds: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
-        chunks = self.config.train.rollout_chunks
-        noise = [self._noise(len(seeds)) for _ in range(chunks)]
-        return rolled(seeds, control, None if noise[0] is None else torch.stack(noise, dim=1))
+    def _noises(self, batch: int) -> torch.Tensor | None:
+        """(B, chunks, noise inputs): the noise of every chunk of a rollout, or None."""
+        noise = [self._noise(batch) for _ in range(self.config.train.rollout_chunks)]
+        return None if noise[0] is None else torch.stack(noise, dim=1)
+
+    def _rollout(self, rolled, seeds: torch.Tensor, control: torch.Tensor, noise: torch.Tensor | None = None):
+        return rolled(seeds, control, self._noises(len(seeds)) if noise is None else noise)
+
+    @staticmethod
+    def _paired(*tensors: torch.Tensor) -> list[torch.Tensor]:
+        """The batch with its second half replaced by its first (an odd last one kept), so that
+        samples i and h + i (h = B // 2) share seed, label and real window (``loss.diversity``)."""
+        h = len(tensors[0]) // 2
+        return [torch.cat([x[:h], x[:h], x[2 * h :]]) for x in tensors]
 
     # --- steps --------------------------------------------------------------------------
 
@@ -220,8 +233,11 @@ class RolloutTrainer(AdversarialTrainer):
             for g in range(t.n_generator):
                 prior, future, control = self._real()
                 seeds, control = self._seeds(prior, control)
+                if w.diversity:
+                    prior, future, seeds, control = self._paired(prior, future, seeds, control)
                 generator.unramped_first = [] if ramped else None  # each chunk's own first frame
-                fake = self._rollout(self.wrapped["rollout"], seeds, control)
+                noise = self._noises(len(seeds))
+                fake = self._rollout(self.wrapped["rollout"], seeds, control, noise)
                 unramped = generator.unramped_first or ()
                 chunks, labels = self._chunks(fake, control)
                 terms = {
@@ -237,6 +253,12 @@ class RolloutTrainer(AdversarialTrainer):
                 if w.contact:
                     terms["contact"] = self._contact(pieces, fake)
                     weights["contact"] = w.contact
+                if w.diversity:
+                    h = len(fake) // 2
+                    terms["diversity"] = losses.diversity_loss(
+                        fake[:h], fake[h : 2 * h], noise[:h], noise[h : 2 * h], w.diversity_bound
+                    )
+                    weights["diversity"] = w.diversity
                 loss = sum(weights[k] * _finite(v, f"generator {k}", iteration) for k, v in terms.items())
                 self.optimisers["generator"].zero_grad(set_to_none=True)
                 loss.backward()
