@@ -6,6 +6,8 @@ For one model of the folder, with the scoreboard's own evaluator (cached) and cl
 - the same classifier trained on the generated clips with the library's marker noise added
   (2 mm per coordinate, smoothed over 3 frames, as `data/synthetic/library.py` draws it);
 - its recall, and the evaluator's, on held-out real clips in three bands of mean joint speed;
+- how far other noise moves the continuation of one seed, against the distance between the
+  continuations of two seeds of the same action (does the generator use its noise?);
 - the spread of mean joint speed of the generated and the real continuations, per action, and
   how far a continuation's speed follows its seed's.
 
@@ -35,6 +37,28 @@ def speed(clips: np.ndarray, fps: np.ndarray) -> np.ndarray:
     return np.array([quality.energy(clip[None], float(rate)) for clip, rate in zip(clips, fps, strict=True)])
 
 
+def distance(f: np.ndarray, g: np.ndarray) -> float:
+    """Mean Euclidean distance between the rows of two feature arrays."""
+    return float(np.linalg.norm(f - g, axis=1).mean())
+
+
+def noise_use(evaluator, prepared, test, features, again, real) -> None:
+    """How far other noise moves a continuation of one seed, against how far apart the
+    continuations of two seeds of one action are (evaluator features, mean distance)."""
+    rng = np.random.default_rng(0)
+    real_features = evaluator.features(flat(real))[0]
+    actions = prepared.labels["action"][test]
+    print("evaluator-feature distance, same seed with other noise | other seed of the action, generated (real):")
+    for a in sorted(set(actions)):
+        m = np.flatnonzero(actions == a)
+        other = rng.permutation(m)
+        print(
+            f"  {a}: {distance(features[m], again[m]):.2f} | {distance(features[m], features[other]):.2f} "
+            f"({distance(real_features[m], real_features[other]):.2f}); "
+            f"generated vs the seed's real continuation {distance(features[m], real_features[m]):.2f}"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("folder", type=Path, help="a finished `motionsynth compare --out` folder")
@@ -50,9 +74,17 @@ def main() -> None:
     evaluator = evaluator_of(prepared, train, test, "action", prior, p.classifier, cache_dir())
     real = prepared.windows[test, prior:]
     y = evaluator.labels(prepared.labels["action"][test])
-    _, on_generated = evaluator.features(flat(generate_for_windows(synthesizer, prepared, test)))
+    features, on_generated = evaluator.features(flat(generate_for_windows(synthesizer, prepared, test)))
     print(
         f"evaluator on held-out real clips {evaluator.accuracy:.3f}, on generated ones {np.mean(on_generated == y):.3f}"
+    )
+    noise_use(
+        evaluator,
+        prepared,
+        test,
+        features,
+        evaluator.features(flat(generate_for_windows(synthesizer, prepared, test, seed=1)))[0],
+        real,
     )
     generated = generate_for_windows(synthesizer, prepared, train, seed=7)  # as the scoreboard's CAS
     labels = evaluator.labels(prepared.labels["action"][train])
