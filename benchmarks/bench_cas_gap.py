@@ -42,12 +42,11 @@ def distance(f: np.ndarray, g: np.ndarray) -> float:
     return float(np.linalg.norm(f - g, axis=1).mean())
 
 
-def noise_use(evaluator, prepared, test, features, again, real) -> None:
-    """How far other noise moves a continuation of one seed, against how far apart the
-    continuations of two seeds of one action are (evaluator features, mean distance)."""
+def noise_use(actions: np.ndarray, features: np.ndarray, again: np.ndarray, real_features: np.ndarray) -> None:
+    """How far other noise moves a continuation of one seed (``features`` against ``again``,
+    the same seeds' continuations with other noise), against how far apart the continuations
+    of two seeds of one action are (evaluator features, mean distance)."""
     rng = np.random.default_rng(0)
-    real_features = evaluator.features(flat(real))[0]
-    actions = prepared.labels["action"][test]
     print("evaluator-feature distance, same seed with other noise | other seed of the action, generated (real):")
     for a in sorted(set(actions)):
         m = np.flatnonzero(actions == a)
@@ -78,14 +77,9 @@ def main() -> None:
     print(
         f"evaluator on held-out real clips {evaluator.accuracy:.3f}, on generated ones {np.mean(on_generated == y):.3f}"
     )
-    noise_use(
-        evaluator,
-        prepared,
-        test,
-        features,
-        evaluator.features(flat(generate_for_windows(synthesizer, prepared, test, seed=1)))[0],
-        real,
-    )
+    real_features, by_evaluator = evaluator.features(flat(real))
+    again = evaluator.features(flat(generate_for_windows(synthesizer, prepared, test, seed=1)))[0]
+    noise_use(prepared.labels["action"][test], features, again, real_features)
     generated = generate_for_windows(synthesizer, prepared, train, seed=7)  # as the scoreboard's CAS
     labels = evaluator.labels(prepared.labels["action"][train])
     classes = evaluator.classes
@@ -103,7 +97,6 @@ def main() -> None:
     print(
         f"CAS with {NOISE_M * 1000:g} mm marker noise on the generated clips: {np.mean(noisy == y) / evaluator.accuracy:.3f}"
     )
-    _, by_evaluator = evaluator.features(flat(real))
     real_speed = speed(real, prepared.fps[test])
     edges = np.percentile(real_speed, [100 / 3, 200 / 3])
     band = np.digitize(real_speed, edges)
