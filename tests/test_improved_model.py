@@ -184,6 +184,57 @@ def test_critic_projection_adds_the_controls_embedding_times_the_pooled_features
         )
 
 
+def test_critic_global_adds_an_mlp_of_the_pooled_features_and_the_control():
+    torch.manual_seed(0)
+    plain = SequenceCritic(ModelConfig(critic_hidden=8))
+    whole = SequenceCritic(ModelConfig(critic_hidden=8, critic_global=True))
+    whole.load_state_dict(plain.state_dict(), strict=False)
+    motion, control = torch.randn(3, 60, 45), torch.eye(4)[[0, 1, 3]]
+    with torch.no_grad():
+        half, quarter = plain.features(motion, control)
+        pooled = torch.cat([half.mean(2), quarter.mean(2)], 1)
+        inner, outer = whole.whole[0], whole.whole[2]
+        hidden = torch.nn.functional.leaky_relu(torch.cat([pooled, control], 1) @ inner.weight.T + inner.bias, 0.2)
+        expected = plain(motion, control) + (hidden @ outer.weight.T + outer.bias).squeeze(-1)
+        assert torch.allclose(whole(motion, control), expected, atol=1e-5)
+        assert not torch.allclose(whole(motion, control), plain(motion, control), atol=1e-3)
+
+
+def test_critic_spread_scores_the_spread_of_each_labels_samples_within_their_own_set(prepared):
+    torch.manual_seed(0)
+    plain = SequenceCritic(ModelConfig(critic_hidden=8))
+    spread = SequenceCritic(ModelConfig(critic_hidden=8, critic_spread=True))
+    spread.load_state_dict(plain.state_dict(), strict=False)  # the same layers, plus the spread's score
+    motion, control = torch.randn(6, 60, 45), torch.eye(4)[[0, 0, 1, 0, 1, 2]]
+    sets = torch.tensor([0, 0, 0, 1, 1, 1])
+    with torch.no_grad():
+        spread.spread.weight.normal_()
+        half, quarter = plain.features(motion, control)
+        pooled = torch.cat([half.mean(2), quarter.mean(2)], 1)
+        # samples 0 and 1 share label and set; 2 and 4 share a label but not a set; 3 and 5 are alone
+        expected = plain(motion, control)
+        std = pooled[[0, 1]].std(dim=0)
+        expected[[0, 1]] += (spread.spread.weight[0] * std).sum()
+        assert torch.allclose(spread(motion, control, sets), expected, atol=1e-4)
+        # without sets, 0, 1 and 3 are one group and 2 and 4 another
+        alone = spread(motion, control)
+        assert torch.allclose(alone[5], plain(motion, control)[5], atol=1e-5)
+        assert torch.allclose(alone[2] - plain(motion, control)[2], (spread.spread.weight[0] * pooled[[2, 4]].std(0)).sum(), atol=1e-4)
+        # the spread is what a sample alone cannot show: a batch of copies scores as if alone
+        copies = motion[[0, 0, 0]]
+        twins = torch.eye(4)[[0, 0, 0]]
+        assert torch.allclose(spread(copies, twins), plain(copies, twins), atol=1e-6)
+    # the critic step keeps its real and generated sequences apart
+    config = Config.from_toml("improved", ["model.critic_spread=true", *SMALL])
+    trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    seen = []
+    trainer.networks["critic"].register_forward_pre_hook(lambda module, args: seen.append(args))
+    trainer.critic_step(0, False)
+    motion, control, sets = seen[0]
+    b = len(motion) // 2
+    assert sets.tolist() == [0] * b + [1] * b
+
+
 def test_options_of_a_network_the_run_does_not_build_are_refused_not_ignored():
     # the sequence critic exists only for train.algorithm 'rollout': the paper's trainer has its own critic
     with pytest.raises(ConfigError, match="model.critic_projection applies to the sequence critic"):
@@ -193,6 +244,9 @@ def test_options_of_a_network_the_run_does_not_build_are_refused_not_ignored():
     assert Config.from_toml(
         "paper", ["model.critic_projection=true", "train.algorithm='rollout'"]
     ).model.critic_projection
+    for name in ("critic_spread", "critic_global"):
+        with pytest.raises(ConfigError, match=f"model.{name} applies to the sequence critic"):
+            Config.from_toml("paper", [f"model.{name}=true"])
     for setting in ("model.step_bound=0.5", "model.smoothing=2", "model.seam_ramp=3", "model.detail=2"):
         for preset in ("paper", "lstm", "quickstart"):
             with pytest.raises(ConfigError, match=f"{setting.split('=')[0]} applies to the kinematic generator only"):

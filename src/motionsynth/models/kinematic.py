@@ -225,6 +225,16 @@ class SequenceCritic(nn.Module):
     ``model.critic_projection`` adds, at each scale, the inner product of a learned embedding of
     the control vector with the time-averaged features (the projection discriminator of Miyato
     and Koyama, 2018), so the score says how well the motion fits its label, not only its input.
+    ``model.critic_global`` adds a small MLP's score of those time-averaged features and the
+    control vector: the local scores are averaged linearly, so without it the critic cannot say
+    "this whole sequence is still" apart from "half of it is".
+    ``model.critic_spread`` adds a learned linear score of the spread (standard deviation)
+    of those time-averaged features over the samples of the batch with the same control vector
+    (a per-label minibatch standard deviation, as in ProGAN, Karras et al. 2018): a generator
+    that turns every seed of a label into the same kind of motion has less spread than the
+    real windows, and one sample cannot show that. ``sets`` keeps batches apart that share one
+    forward pass (real and generated in the critic step): samples are compared only with the
+    samples of their own set.
     """
 
     def __init__(self, config: ModelConfig) -> None:
@@ -241,6 +251,12 @@ class SequenceCritic(nn.Module):
         self.score_half = nn.Conv1d(2 * h, 1, 3, padding=1)
         self.score_quarter = nn.Conv1d(2 * h, 1, 3, padding=1)
         self.project = nn.Linear(config.control, 4 * h, bias=False) if config.critic_projection else None
+        self.spread = nn.Linear(4 * h, 1, bias=False) if config.critic_spread else None
+        self.whole = (
+            nn.Sequential(nn.Linear(4 * h + config.control, 4 * h), nn.LeakyReLU(0.2), nn.Linear(4 * h, 1))
+            if config.critic_global
+            else None
+        )
 
     def features(self, motion: torch.Tensor, control: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """The half-rate (B, 2h, T/2) and quarter-rate (B, 2h, T/4) features of (B, T, C) motion."""
@@ -253,10 +269,28 @@ class SequenceCritic(nn.Module):
         half = self.to_half(self.first(frames))
         return half, self.attention(self.to_quarter(half))
 
-    def forward(self, motion: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
+    def forward(self, motion: torch.Tensor, control: torch.Tensor, sets: torch.Tensor | None = None) -> torch.Tensor:
         half, quarter = self.features(motion, control)
         score = self.score_half(half).mean(dim=(1, 2)) + self.score_quarter(quarter).mean(dim=(1, 2))
-        if self.project is None:
-            return score
         pooled = torch.cat([half.mean(dim=2), quarter.mean(dim=2)], dim=1)  # (B, 4h)
-        return score + (self.project(control.to(pooled.dtype)) * pooled).sum(dim=1)
+        if self.project is not None:
+            score = score + (self.project(control.to(pooled.dtype)) * pooled).sum(dim=1)
+        if self.whole is not None:
+            score = score + self.whole(torch.cat([pooled, control.to(pooled.dtype)], dim=1)).squeeze(-1)
+        if self.spread is not None:
+            score = score + self.spread(label_spread(pooled, control, sets)).squeeze(-1)
+        return score
+
+
+def label_spread(features: torch.Tensor, control: torch.Tensor, sets: torch.Tensor | None = None) -> torch.Tensor:
+    """(B, D) features -> (B, D): each feature's standard deviation (unbiased) over the samples
+    with the same control vector (and the same ``sets`` entry, if given) as the sample; 0 for a
+    sample alone in its group."""
+    same = (control[:, None] == control[None]).all(dim=-1)
+    if sets is not None:
+        same = same & (sets[:, None] == sets[None])
+    same = same.to(features.dtype)
+    count = same.sum(dim=1, keepdim=True)
+    deviations = features - same @ features / count  # a sample's group shares its mean
+    variance = same @ deviations.square() / (count - 1).clamp_min(1)
+    return ((variance + 1e-8).sqrt() - 1e-4) * (count > 1)  # 0 where the samples agree

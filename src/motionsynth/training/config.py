@@ -176,11 +176,12 @@ class Config:
         if self.loss.diversity and not m.noise:
             raise ConfigError("loss.diversity needs the generator's noise input (model.noise > 0): it asks "
                               "rollouts from one seed with other noise to differ")  # fmt: skip
-        if m.critic_projection and not self.rollout_training:
-            raise ConfigError(
-                "model.critic_projection applies to the sequence critic of train.algorithm 'rollout' only, "
-                f"not model.kind {m.kind!r} with train.algorithm {t.algorithm!r}"
-            )
+        for name in ("critic_projection", "critic_global", "critic_spread"):
+            if getattr(m, name) and not self.rollout_training:
+                raise ConfigError(
+                    f"model.{name} applies to the sequence critic of train.algorithm 'rollout' only, "
+                    f"not model.kind {m.kind!r} with train.algorithm {t.algorithm!r}"
+                )
 
     @property
     def rollout_training(self) -> bool:

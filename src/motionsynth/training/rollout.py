@@ -137,7 +137,8 @@ class RolloutTrainer(AdversarialTrainer):
             fake = self._rollout(self.rollout, seeds, control)
         real, generated = torch.cat([prior, future], 1), torch.cat([seeds, fake], 1)
         # one pass over real and generated sequences (one forward per backward under DDP)
-        scores = self.wrapped["critic"](torch.cat([real, generated]), torch.cat([real_control, control]))
+        sets = torch.arange(2, device=prior.device).repeat_interleave(len(prior))  # real, generated
+        scores = self.wrapped["critic"](torch.cat([real, generated]), torch.cat([real_control, control]), sets)
         real_scores, fake_scores = scores.split(len(prior))
         # interpolate between pairs of the same label: a generated sequence and a real one of its control
         epsilon = torch.rand(len(prior), generator=self.random).to(prior.device)
