@@ -219,7 +219,9 @@ def test_critic_spread_scores_the_spread_of_each_labels_samples_within_their_own
         # without sets, 0, 1 and 3 are one group and 2 and 4 another
         alone = spread(motion, control)
         assert torch.allclose(alone[5], plain(motion, control)[5], atol=1e-5)
-        assert torch.allclose(alone[2] - plain(motion, control)[2], (spread.spread.weight[0] * pooled[[2, 4]].std(0)).sum(), atol=1e-4)
+        assert torch.allclose(
+            alone[2] - plain(motion, control)[2], (spread.spread.weight[0] * pooled[[2, 4]].std(0)).sum(), atol=1e-4
+        )
         # the spread is what a sample alone cannot show: a batch of copies scores as if alone
         copies = motion[[0, 0, 0]]
         twins = torch.eye(4)[[0, 0, 0]]

@@ -48,7 +48,7 @@ class ModelConfig:
     critic_attention: bool = True
     critic_projection: bool = False  # sequence critic: add a projection of the control onto its pooled features
     critic_global: bool = False  # sequence critic: a small MLP scores the time-averaged features of the whole sequence
-    critic_spread: bool = False  # sequence critic: score the batch's spread of pooled features per label (minibatch std)
+    critic_spread: bool = False  # sequence critic: score the spread of pooled features per label (minibatch std)
     classifier_hidden: int = 64
     lstm_hidden: int = 256
     lstm_layers: int = 2
