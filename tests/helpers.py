@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
+import subprocess
 from functools import cache
 
 import numpy as np
@@ -51,3 +54,18 @@ def short_clips(actions, subjects: int, repetitions: int, seconds=(1, 3), seed: 
                 clips.append(source.with_positions(positions, gaps=gaps, labels={"action": action},
                                                    subject=f"p{s + 1:02d}", metadata={"rep": rep}))  # fmt: skip
     return clips
+
+
+def in_process(*args: str) -> subprocess.CompletedProcess:
+    """``motionsynth ARGS`` through ``motionsynth.cli.main.main`` in this process: the exit
+    status and what it printed, as a subprocess would give them, without the seconds of a fresh
+    interpreter importing torch (tests that need the real entry point start one)."""
+    from motionsynth.cli.main import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(list(args))
+        except SystemExit as exit:  # argparse's usage errors
+            code = exit.code if isinstance(exit.code, int) else 2
+    return subprocess.CompletedProcess(["motionsynth", *args], code, out.getvalue(), err.getvalue())

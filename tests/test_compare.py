@@ -10,6 +10,7 @@ import pytest
 
 from motionsynth import ConfigError
 from motionsynth.workflows.compare import compare, presets
+from tests.helpers import in_process
 
 REPO = Path(__file__).resolve().parents[1]
 ROLLOUT_KEYS = {
@@ -77,22 +78,26 @@ def test_a_second_run_reads_every_stage_back(board):
 def test_bad_input_is_one_line(tmp_path):
     result = cli("compare", "--preset", "smoke", "--out", str(tmp_path / "x"), "--models", "paper,nope")
     assert result.returncode == 2 and "unknown model 'nope'" in result.stderr and "Traceback" not in result.stderr
-    result = cli("compare", "--preset", "smoke", "--out", str(tmp_path / "y"), "--data", str(tmp_path / "missing"))
+    result = in_process(
+        "compare", "--preset", "smoke", "--out", str(tmp_path / "y"), "--data", str(tmp_path / "missing")
+    )
     assert result.returncode == 2 and "does not exist" in result.stderr
     assert not (tmp_path / "y").exists()
     (tmp_path / "file.npz").write_bytes(b"x")
-    result = cli("compare", "--preset", "smoke", "--out", str(tmp_path / "w"), "--data", str(tmp_path / "file.npz"))
+    result = in_process(
+        "compare", "--preset", "smoke", "--out", str(tmp_path / "w"), "--data", str(tmp_path / "file.npz")
+    )
     assert result.returncode == 2 and "file.npz" in result.stderr and "Traceback" not in result.stderr
     assert not (tmp_path / "w").exists()  # unreadable data leave nothing behind
-    result = cli("compare", "--preset", "smoke", "--out", str(tmp_path / "v"), "--set", "improved=3")
+    result = in_process("compare", "--preset", "smoke", "--out", str(tmp_path / "v"), "--set", "improved=3")
     assert result.returncode == 2 and "MODEL:key=value" in result.stderr and "Traceback" not in result.stderr
-    result = cli("compare", "--preset", "smoke", "--out", str(tmp_path / "s"), "--seed-frames", "0")
+    result = in_process("compare", "--preset", "smoke", "--out", str(tmp_path / "s"), "--seed-frames", "0")
     assert (
         result.returncode == 2
         and "--window 125 with --seed-frames 0" in result.stderr
         and not (tmp_path / "s").exists()
     )
-    result = cli("compare", "--preset", "huge", "--out", str(tmp_path / "z"))
+    result = in_process("compare", "--preset", "huge", "--out", str(tmp_path / "z"))
     assert result.returncode == 2 and "smoke" in result.stderr
 
 

@@ -25,7 +25,14 @@ def run_examples(name: str) -> None:
     assert runner.summarize(verbose=False).failed == 0, f"an example of motionsynth.{name} failed (printed above)"
 
 
-@pytest.mark.parametrize("name", ENTRY_POINTS)
+# reproduce's example is the very call tests/test_reproduce.py's smoke fixture makes (a minute and
+# a half), whose test checks the output the example shows: run here with -m slow only
+SLOW_EXAMPLES = {"reproduce"}
+
+
+@pytest.mark.parametrize(
+    "name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_EXAMPLES else n for n in ENTRY_POINTS]
+)
 def test_the_example_runs(name, monkeypatch, tmp_path):
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # the examples' temporary folders go with the test's
     run_examples(name)

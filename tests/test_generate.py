@@ -14,7 +14,7 @@ from motionsynth.data.prepare import PrepareOptions, prepare, save_prepared
 from motionsynth.generation import Synthesizer
 from motionsynth.training.config import Config
 from motionsynth.training.run import train
-from tests.helpers import recording
+from tests.helpers import in_process, recording
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -135,13 +135,13 @@ def test_generate_bad_input(runs, tmp_path):
         (["--run", run, "--action", "walk", "--seconds", "-3"], "--seconds must give more than the 25 seed frames"),
         (["--run", run, "--action", "walk", "--seconds", "1e9"], "at most a million frames"),
     ]
-    for args, message in cases:
-        result = cli("generate", *args, "--out", str(tmp_path / "x.npz"))
+    for number, (args, message) in enumerate(cases):  # the first through a real interpreter, the rest in this one
+        result = (cli if number == 0 else in_process)("generate", *args, "--out", str(tmp_path / "x.npz"))
         assert result.returncode == 2 and message in result.stderr and "Traceback" not in result.stderr, (
             args,
             result.stderr,
         )
-    result = cli("generate", "--run", run, "--action", "walk", "--out", str(tmp_path / "no" / "x.npz"))
+    result = in_process("generate", "--run", run, "--action", "walk", "--out", str(tmp_path / "no" / "x.npz"))
     assert result.returncode == 2 and "does not exist" in result.stderr
     assert not (tmp_path / "x.npz").exists()
 

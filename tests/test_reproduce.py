@@ -30,6 +30,9 @@ def smoke(tmp_path_factory):
 
 def test_report_has_every_part(smoke):
     out, results = smoke
+    # what reproduce's docstring example shows (the same call; tests/test_docstrings.py runs it with -m slow)
+    assert results["classification"]["loso"]["classes"] == ["knock", "lift", "throw", "walk"]
+    assert sorted(results["models"]) == ["attention", "lstm", "no-attention"]
     for name in ("report.md", "report.html", "results.json"):
         assert (out / name).stat().st_size > 1000
     md = (out / "report.md").read_text()
@@ -39,7 +42,8 @@ def test_report_has_every_part(smoke):
             assert f"| {protocol} | {row} |" in md, (protocol, row)
     assert "(92 ± 7)" in md  # the paper's number beside ours
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") >= 4 and "http" not in html.split("<body>")[1]
+    body = re.sub(r"data:image/png;base64,[A-Za-z0-9+/=]*", "", html.split("<body>")[1])  # "http" may be in base64
+    assert html.count("data:image/png;base64,") >= 4 and "http" not in body
     saved = json.loads((out / "results.json").read_text())
     assert saved["classification"]["loso"]["wilcoxon"]["real+lstm@20% vs real@20%"]["n"] == 6  # one per subject
     assert "no-attention" not in {k.split("+")[-1] for k in saved["classification"]["loso"]["sets"] if "@" in k}

@@ -5,10 +5,11 @@ resampling. Each step takes and returns a :class:`Motion` (positions (T, J, 3), 
 from __future__ import annotations
 
 from fractions import Fraction
+from functools import lru_cache
 
 import numpy as np
 from scipy.ndimage import uniform_filter1d
-from scipy.signal import resample_poly
+from scipy.signal import firwin, resample_poly
 
 from motionsynth.core.errors import DataError
 from motionsynth.core.gaps import fill_gaps, missing_markers
@@ -78,6 +79,17 @@ def canonicalise(motion: Motion, mode: str = "frame", smoothing_s: float = 0.5) 
     return motion.with_positions(positions, metadata=metadata)
 
 
+@lru_cache(maxsize=64)
+def _low_pass(up: int, down: int) -> np.ndarray:
+    """resample_poly's own anti-aliasing filter for a reduced ``up``/``down`` (a Kaiser-windowed
+    sinc, beta 5, 10 taps per rate on each side), designed once per ratio rather than per clip
+    (a library of one rate spent a quarter of its resampling time designing it again)."""
+    rate = max(up, down)
+    taps = firwin(2 * 10 * rate + 1, 1.0 / rate, window=("kaiser", 5.0))
+    taps.flags.writeable = False  # shared by every call (resample_poly copies it before scaling)
+    return taps
+
+
 def resample(motion: Motion, fps: float = 30.0) -> Motion:
     """Resample to ``fps`` with a polyphase anti-aliasing filter (scipy.signal.resample_poly)."""
     if not (np.isfinite(fps) and fps > 0):
@@ -87,7 +99,8 @@ def resample(motion: Motion, fps: float = 30.0) -> Motion:
     ratio = Fraction(fps / motion.fps).limit_denominator(1000)
     if motion.num_frames < 2:
         raise DataError(f"{motion.source or 'motion'}: cannot resample a single frame")
+    up, down = ratio.numerator, ratio.denominator
     positions = resample_poly(
-        motion.positions.astype(np.float64), ratio.numerator, ratio.denominator, axis=0, padtype="line"
+        motion.positions.astype(np.float64), up, down, axis=0, padtype="line", window=_low_pass(up, down)
     )
     return motion.with_positions(positions, fps=motion.fps * ratio.numerator / ratio.denominator)

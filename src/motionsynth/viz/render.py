@@ -66,6 +66,7 @@ def render_animation(
     if not motions:
         raise MotionsynthError("nothing to render")
     plt = _pyplot()
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
     duration = max(m.duration for m in motions)
     count = max(1, int(duration * fps))
@@ -80,21 +81,27 @@ def render_animation(
         ax.set_xlim(low[0], high[0]), ax.set_ylim(low[1], high[1]), ax.set_zlim(low[2], high[2])
         ax.set_box_aspect((1, 1, 1))
         ax.set_axis_off()
+        # one collection for the ground grid and one for the bones: an artist per line took most of a frame
         grid = np.linspace(low[0], high[0], 5)
-        for g in grid:
-            ax.plot([g, g], [low[1], high[1]], [low[2]] * 2, color="0.85", lw=0.6)
-            ax.plot([low[0], high[0]], [g - low[0] + low[1]] * 2, [low[2]] * 2, color="0.85", lw=0.6)
-        lines = [ax.plot([], [], [], color=_colour(motion, b), lw=2)[0] for b in motion.skeleton.bones]
+        ground = [[(g, low[1], low[2]), (g, high[1], low[2])] for g in grid]
+        ground += [[(low[0], g - low[0] + low[1], low[2]), (high[0], g - low[0] + low[1], low[2])] for g in grid]
+        ax.add_collection3d(Line3DCollection(ground, colors="0.85", linewidths=0.6, capstyle="projecting"))
+        bones = np.asarray(motion.skeleton.bones)
+        lines = Line3DCollection(
+            motion.positions[0][bones],
+            colors=[_colour(motion, b) for b in motion.skeleton.bones],
+            linewidths=2,
+            capstyle="projecting",
+        )
+        ax.add_collection3d(lines)
         ax.set_title(_title(motion, titles[i] if titles else None), fontsize=8)
         clock = ax.text2D(0.02, 0.02, "", transform=ax.transAxes, fontsize=7)
-        artists.append((motion, lines, clock))
+        artists.append((motion, bones, lines, clock))
     frames = []
     for k in track(range(count), "rendering", "frame", progress):
         t = k / fps
-        for motion, lines, clock in artists:
-            pose = motion.positions[min(int(t * motion.fps), motion.num_frames - 1)]
-            for line, (a, b) in zip(lines, motion.skeleton.bones):
-                line.set_data_3d([pose[a, 0], pose[b, 0]], [pose[a, 1], pose[b, 1]], [pose[a, 2], pose[b, 2]])
+        for motion, bones, lines, clock in artists:
+            lines.set_segments(motion.positions[min(int(t * motion.fps), motion.num_frames - 1)][bones])
             segment = motion.segment_at(t)
             clock.set_text(
                 f"{min(t, motion.duration):.2f} s" + ("" if segment is None else f"  {segment_text(segment)}")
@@ -151,22 +158,25 @@ def pose_strip(
     if not motions:
         raise MotionsynthError("nothing to render")
     plt = _pyplot()
+    from matplotlib.collections import LineCollection
+
     figure, axes = plt.subplots(len(motions), 1, figsize=(10, 1.9 * len(motions)), squeeze=False)
     for ax, (i, motion) in zip(axes[:, 0], enumerate(motions)):
         p = motion.positions
+        bones = np.asarray(motion.skeleton.bones)  # (B, 2)
+        colours = [_colour(motion, (a, b)) for a, b in motion.skeleton.bones]
+        segments = []  # one collection per row: a line object per bone and pose took seconds to draw
         for k, t in enumerate(np.linspace(0, motion.duration - 1 / motion.fps, poses)):
             pose = p[int(t * motion.fps)]
             base = pose[motion.skeleton.index("pelvis"), 0] if "pelvis" in motion.skeleton.joint_names else 0.0
-            for a, b in motion.skeleton.bones:
-                ax.plot(
-                    [pose[a, 0] - base + k * spacing, pose[b, 0] - base + k * spacing],
-                    [pose[a, 2], pose[b, 2]],
-                    color=_colour(motion, (a, b)),
-                    lw=1.5,
-                )
+            side = pose[:, [0, 2]] - [base - k * spacing, 0.0]  # (J, 2): X shifted to slot k, Z
+            segments.append(side[bones])  # (B, 2 ends, 2)
             ax.text(
                 k * spacing, p[..., 2].min() - 0.12, f"{t:.1f} s{segment_label(motion, t)}", fontsize=6, ha="center"
             )
+        lines = LineCollection(np.concatenate(segments), colors=colours * poses, linewidths=1.5, capstyle="projecting")
+        ax.add_collection(lines)
+        ax.autoscale_view()
         ax.set_title(_title(motion, titles[i] if titles else None), fontsize=9, loc="left")
         ax.set_aspect("equal")
         ax.axis("off")
