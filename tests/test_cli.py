@@ -10,7 +10,7 @@ import pytest
 from motionsynth.cli.main import main
 from motionsynth.core.errors import MotionsynthError
 from motionsynth.formats.ptd import format_ptd
-from tests.helpers import recording
+from tests.helpers import in_process, recording
 
 SMALL_SPEC = "synthetic:subjects=2,repetitions=1,walks=1,walk_seconds=8"
 
@@ -127,9 +127,9 @@ def test_calibrate_recognition_command():
     assert out["macro_f1"]["1.0"] > 50 and out["windows"] > 200
     assert 0 <= out["affect_accuracy"] <= 100 and out["paper_real_loso"]["lift"] == 83
     assert "[2/3]" in result.stderr  # progress goes to stderr, the JSON alone to stdout
-    bad = run_cli("data", "calibrate", "--recognition", "synthetic:subjects=3", "synthetic:subjects=4")
+    bad = in_process("data", "calibrate", "--recognition", "synthetic:subjects=3", "synthetic:subjects=4")
     assert bad.returncode != 0 and "takes one library" in bad.stderr and "Traceback" not in bad.stderr
-    bad = run_cli("data", "calibrate", "--recognition", spec, "--steps", "0")
+    bad = in_process("data", "calibrate", "--recognition", spec, "--steps", "0")
     assert bad.returncode != 0 and "--steps must be at least 1" in bad.stderr and "Traceback" not in bad.stderr
 
 

@@ -237,6 +237,42 @@ def test_critic_spread_scores_the_spread_of_each_labels_samples_within_their_own
     assert sets.tolist() == [0] * b + [1] * b
 
 
+def test_twin_classifier_learns_generated_chunks_and_the_generator_ascends_its_loss(prepared):
+    config = Config.from_toml("improved", ["loss.twin=2.0", *SMALL])
+    trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    twin, classifier = trainer.networks["twin"], trainer.networks["classifier"]
+    cut, chunking = [], trainer._chunks
+    trainer._chunks = lambda frames, control: cut.append(chunking(frames, control)) or cut[-1]
+    outputs = []
+    twin.register_forward_hook(lambda module, args, out: outputs.append(out.detach()))
+    before = {n: [p.detach().clone() for p in trainer.networks[n].parameters()] for n in ("twin", "classifier")}
+    stats = trainer.critic_step(0, False)
+    # the twin learns on the critic step's generated chunks (4 per rollout); the classifier is not touched
+    chunks, labels = cut[0]
+    assert chunks.shape == (4 * config.train.batch_size, config.model.future, config.model.channels)
+    assert not chunks.requires_grad
+    cross_entropy = float(losses.classification_loss(outputs[0], labels, trainer.fields))
+    assert stats["twin/loss"] == pytest.approx(cross_entropy, rel=1e-5)
+    assert any(not torch.equal(a, b) for a, b in zip(before["twin"], twin.parameters()))
+    assert all(torch.equal(a, b) for a, b in zip(before["classifier"], classifier.parameters()))
+    # the generator step: minus the twin's cross-entropy on the generator's own chunks, weighted in
+    cut.clear(), outputs.clear()
+    totals = trainer.generator_step(0, False)
+    (chunks, labels), logits = cut[0], outputs[0]
+    assert chunks.requires_grad and all(p.requires_grad for p in twin.parameters())  # frozen during the step only
+    cross_entropy = float(losses.classification_loss(logits, labels, trainer.fields))
+    assert totals["generator/twin"] == pytest.approx(-cross_entropy, rel=1e-5)
+    w = config.loss
+    expected = (totals["generator/adversarial"] + w.blend * totals["generator/blend"]
+                + w.classification * totals["generator/classification"] + w.contact * totals["generator/contact"]
+                + w.twin * totals["generator/twin"])  # fmt: skip
+    assert totals["generator/loss"] == pytest.approx(expected, rel=1e-5)
+    with pytest.raises(ConfigError, match="loss.twin applies to train.algorithm 'rollout' only"):
+        Config.from_toml("paper", ["loss.twin=1.0"])
+    with pytest.raises(ConfigError, match="loss.twin must not be negative"):
+        Config.from_toml("improved", ["loss.twin=-1.0"])
+
+
 def test_options_of_a_network_the_run_does_not_build_are_refused_not_ignored():
     # the sequence critic exists only for train.algorithm 'rollout': the paper's trainer has its own critic
     with pytest.raises(ConfigError, match="model.critic_projection applies to the sequence critic"):
@@ -261,6 +297,33 @@ def test_weight_average_update_count_and_decay_for_n_generator_1_to_11():
         counts = [average_updates(i, n_generator, g) for i in range(3) for g in range(n_generator)]
         assert counts == list(range(1, 3 * n_generator + 1)), n_generator
         assert all(0.0 < min(0.999, (1.0 + n) / (10.0 + n)) <= 0.999 for n in counts)
+
+
+@pytest.mark.parametrize("warmup", [2.0, 3.0, 10.0])
+def test_the_weight_averages_warm_up_weights_each_update_as_documented(prepared, warmup):
+    config = Config.from_toml("smoke", ["train.ema=0.999", f"train.ema_warmup={warmup}"])
+    trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    generator, average = trainer.networks["generator"], trainer.average
+    with torch.no_grad():
+        for p in [*generator.parameters(), *average.parameters()]:
+            p.fill_(0.0)  # the start: 0; update k sets every weight to k
+        steps = 6
+        for k in range(1, steps + 1):
+            for p in generator.parameters():
+                p.fill_(float(k))
+            trainer._update_average(k)
+    n = np.arange(1, steps + 1)
+    if warmup == 2.0:  # a running mean in which the start counts twice
+        expected = n.sum() / (steps + 2)
+    elif warmup == 3.0:  # update k weighs 2 (k + 2) / ((n + 2) (n + 3))
+        expected = (2 * (n + 2) * n).sum() / ((steps + 2) * (steps + 3))
+    else:
+        expected = 0.0
+        for k in n:
+            expected = (1 + k) / (10 + k) * expected + (1 - (1 + k) / (10 + k)) * k
+    assert all(torch.allclose(p, torch.full_like(p, expected)) for p in average.parameters())
+    with pytest.raises(ConfigError, match="train.ema_warmup must be more than 1"):
+        Config.from_toml("smoke", ["train.ema_warmup=1"])
 
 
 def test_the_trainer_passes_those_counts_to_the_average(prepared):
@@ -534,7 +597,7 @@ def test_speed_term_compares_each_chunks_speed_with_the_real_windows_after_real_
     assert trainer.generator_step(0, False)["generator/speed"] > 1.0  # an untrained generator holds the pose
     with pytest.raises(ConfigError, match="loss.speed applies to train.algorithm 'rollout' only"):
         Config.from_toml("paper", ["loss.speed=1.0"])
-    with pytest.raises(ConfigError, match="loss weights must not be negative"):
+    with pytest.raises(ConfigError, match="loss.speed must not be negative"):
         Config.from_toml("improved", ["loss.speed=-1.0"])
 
 
@@ -567,7 +630,7 @@ def test_contact_term_counts_only_ground_sliding_beyond_the_real_windows_after_r
     assert len(calls) == 1 and {"generator/contact", "generator/speed"} <= set(terms)  # one set of rollouts for both
     with pytest.raises(ConfigError, match="loss.contact applies to train.algorithm 'rollout' only"):
         Config.from_toml("paper", ["loss.contact=1.0"])
-    with pytest.raises(ConfigError, match="loss weights must not be negative"):
+    with pytest.raises(ConfigError, match="loss.contact must not be negative"):
         Config.from_toml("improved", ["loss.contact=-1.0"])
 
 
@@ -597,5 +660,5 @@ def test_diversity_term_pays_for_ignored_noise_and_pairs_the_generator_batch(pre
         Config.from_toml("paper", ["loss.diversity=1.0"])
     with pytest.raises(ConfigError, match="loss.diversity needs the generator's noise input"):
         Config.from_toml("improved", ["loss.diversity=1.0", "model.noise=0"])
-    with pytest.raises(ConfigError, match="loss weights must not be negative"):
+    with pytest.raises(ConfigError, match="loss.diversity_bound must not be negative"):
         Config.from_toml("improved", ["loss.diversity_bound=-1.0"])

@@ -39,6 +39,7 @@ class LossConfig:
     contact: float = 0.0  # rollout trainer: ankles sliding on the ground faster than in the real window
     diversity: float = 0.0  # rollout trainer: pairs of rollouts from one seed with other noise should differ (DSGAN)
     diversity_bound: float = 0.5  # the most the diversity term asks for: output / noise distance ratio
+    twin: float = 0.0  # rollout trainer: TAC-GAN's twin classifier, learnt on generated chunks; the generator gains -twin x its CE
 
     def __post_init__(self) -> None:
         if self.skeleton_form not in ("length", "relative", "vector"):
@@ -49,9 +50,11 @@ class LossConfig:
             raise ConfigError(f"loss.blend_form must be 'position' or 'velocity', got {self.blend_form!r}")
         if self.blend_seams not in ("first", "every"):
             raise ConfigError(f"loss.blend_seams must be 'first' or 'every', got {self.blend_seams!r}")
-        if min(self.gradient_penalty, self.skeleton, self.blend, self.classification, self.speed, self.contact,
-               self.diversity, self.diversity_bound) < 0:  # fmt: skip
-            raise ConfigError("loss weights must not be negative")
+        for name in ("gradient_penalty", "skeleton", "blend", "classification", "speed", "contact", "diversity",
+                     "diversity_bound", "twin"):  # fmt: skip
+            if getattr(self, name) < 0:
+                raise ConfigError(f"loss.{name} must not be negative (a weight of 0 switches it off), got "
+                                  f"{getattr(self, name)}")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -74,6 +77,7 @@ class TrainConfig:
     tensorboard: bool = False
     threads: int = 0  # torch CPU threads; 0 leaves torch's default
     ema: float = 0.0  # decay of an exponential moving average of the generator's weights; 0 = off
+    ema_warmup: float = 10.0  # the decay after n updates is min(ema, (1 + n) / (ema_warmup + n)): lower averages longer
     max_seconds: float = 0.0  # stop (with a checkpoint) after this much training time; 0 = no limit
     algorithm: str = "paper"  # "paper" (Algorithm 1) or "rollout" (the improved trainer, training/rollout.py)
     rollout_chunks: int = 4  # rollout: generator calls per training sequence (25 + 4 x 25 = 125 frames)
@@ -97,6 +101,8 @@ class TrainConfig:
             raise ConfigError(f"train.lr must be positive, got {self.lr}")
         if not 0.0 <= self.ema < 1.0:
             raise ConfigError(f"train.ema must be in [0, 1), got {self.ema}")
+        if not self.ema_warmup > 1.0:
+            raise ConfigError(f"train.ema_warmup must be more than 1, got {self.ema_warmup}")
         if self.algorithm not in ("paper", "rollout"):
             raise ConfigError(f"train.algorithm must be 'paper' or 'rollout', got {self.algorithm!r}")
         if self.max_seconds < 0 or self.rollout_chunks < 1:
@@ -167,7 +173,7 @@ class Config:
                 f"train.rollout_chunks x model.future ({t.rollout_chunks} x {m.future}) must be at least model.prior "
                 f"({m.prior}): replayed seeds are the last prior frames of a rollout (or set train.replay=0)"
             )
-        for term in ("speed", "contact", "diversity"):
+        for term in ("speed", "contact", "diversity", "twin"):
             if getattr(self.loss, term) and not self.rollout_training:
                 raise ConfigError(
                     f"loss.{term} applies to train.algorithm 'rollout' only (it judges the rollouts of its "

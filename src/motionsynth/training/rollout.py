@@ -30,7 +30,7 @@ from torch.nn.parallel import DistributedDataParallel
 
 from motionsynth.core.errors import TrainingError
 from motionsynth.core.skeleton import CONTACT_HEIGHT
-from motionsynth.models import Rollout, SequenceCritic
+from motionsynth.models import ControlClassifier, Rollout, SequenceCritic
 from motionsynth.training import losses
 from motionsynth.training.config import Config
 from motionsynth.training.distributed import Context
@@ -71,6 +71,8 @@ class RolloutTrainer(AdversarialTrainer):
             if context.distributed
             else self.rollout
         )
+        if config.loss.twin:  # TAC-GAN (Gong et al., NeurIPS 2019): learns the generated chunks' labels
+            self._add("twin", ControlClassifier(config.model), t.lr, (t.beta1, t.beta2))
         self.mirror_order = torch.as_tensor(list(mirror), device=context.device)
         self.replay_seeds: torch.Tensor | None = None  # (R, P, C) the ends of earlier rollouts
         self.replay_controls: torch.Tensor | None = None
@@ -149,7 +151,18 @@ class RolloutTrainer(AdversarialTrainer):
             "gradient penalty",
             iteration,
         )
-        return self._critic_update(real_scores, fake_scores, penalty, iteration, norms)
+        out = self._critic_update(real_scores, fake_scores, penalty, iteration, norms)
+        if self.config.loss.twin:
+            out.update(self._twin_update(fake, control, iteration, norms))
+        return out
+
+    def _twin_update(self, fake: torch.Tensor, control: torch.Tensor, iteration: int, norms: bool) -> dict:
+        """``loss.twin``: one Adam step of the twin classifier on the critic step's generated
+        chunks (the control classifier learns on real ones). The generator is asked to make
+        them hard for the twin while easy for the control classifier, which removes the
+        control classifier's pull away from its class boundaries (TAC-GAN)."""
+        chunks, labels = self._chunks(fake, control)
+        return self._classifier_update(chunks, labels, iteration, norms, name="twin")
 
     def _chunks(self, frames: torch.Tensor, control: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         f = self.config.model.future
@@ -224,9 +237,10 @@ class RolloutTrainer(AdversarialTrainer):
 
     def generator_step(self, iteration: int, norms: bool) -> dict:
         w, t = self.config.loss, self.config.train
-        critic, classifier = self.networks["critic"], self.networks["classifier"]
-        _frozen(critic, True)
-        _frozen(classifier, True)
+        critic, classifier, twin = self.networks["critic"], self.networks["classifier"], self.networks.get("twin")
+        frozen = [n for n in (critic, classifier, twin) if n is not None]
+        for network in frozen:
+            _frozen(network, True)
         generator = self.networks["generator"]
         ramped = bool(generator.config.seam_ramp)
         totals: dict[str, float] = defaultdict(float)
@@ -254,6 +268,9 @@ class RolloutTrainer(AdversarialTrainer):
                 if w.contact:
                     terms["contact"] = self._contact(pieces, fake)
                     weights["contact"] = w.contact
+                if w.twin:
+                    terms["twin"] = -losses.classification_loss(twin(chunks), labels, self.fields)
+                    weights["twin"] = w.twin
                 if w.diversity:
                     h = len(fake) // 2
                     terms["diversity"] = losses.diversity_loss(
@@ -273,8 +290,8 @@ class RolloutTrainer(AdversarialTrainer):
                 totals["generator/loss"] += float(loss.detach()) / t.n_generator
         finally:
             generator.unramped_first = None
-            _frozen(critic, False)
-            _frozen(classifier, False)
+            for network in frozen:
+                _frozen(network, False)
         return dict(totals)
 
     def state_dict(self) -> dict:

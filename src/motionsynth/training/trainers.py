@@ -204,19 +204,23 @@ class AdversarialTrainer(Trainer):
         _, future, control = self._batch()
         return self._classifier_update(future, control, iteration, norms)
 
-    def _classifier_update(self, future: torch.Tensor, control: torch.Tensor, iteration: int, norms: bool) -> dict:
-        """Eq. 11 on real futures (B, F, C), one Adam step; the logged values."""
-        logits = self.wrapped["classifier"](future)
-        loss = _finite(losses.classification_loss(logits, control, self.fields), "classifier", iteration)
-        self.optimisers["classifier"].zero_grad(set_to_none=True)
+    def _classifier_update(
+        self, future: torch.Tensor, control: torch.Tensor, iteration: int, norms: bool, name: str = "classifier"
+    ) -> dict:
+        """Eq. 11 on futures (B, F, C), one Adam step of network ``name``; the logged values.
+        The control classifier learns on real futures, the rollout trainer's twin on generated ones."""
+        logits = self.wrapped[name](future)
+        loss = _finite(losses.classification_loss(logits, control, self.fields), name, iteration)
+        self.optimisers[name].zero_grad(set_to_none=True)
         loss.backward()
+        seen = "generated" if name == "twin" else "real"
         out = {
-            "classifier/loss": float(loss.detach()),
-            "classifier/accuracy_real": losses.classification_accuracy(logits.detach(), control, self.fields),
+            f"{name}/loss": float(loss.detach()),
+            f"{name}/accuracy_{seen}": losses.classification_accuracy(logits.detach(), control, self.fields),
         }
         if norms:
-            out["grad_norm/classifier"] = _gradient_norm(self.networks["classifier"])
-        self.optimisers["classifier"].step()
+            out[f"grad_norm/{name}"] = _gradient_norm(self.networks[name])
+        self.optimisers[name].step()
         return out
 
     def generator_step(self, iteration: int, norms: bool) -> dict:
@@ -269,12 +273,16 @@ class AdversarialTrainer(Trainer):
         """Exponential moving average of the generator's weights (train.ema), used to sample.
 
         ``updates``: generator updates so far, this one included. The decay warms up as
-        min(ema, (1 + n) / (10 + n)) (as TensorFlow's ExponentialMovingAverage with
-        num_updates), so a short run's average is not dominated by the initial weights: with a
-        fixed 0.999, 67 % of the average after 400 iterations would still be the random start."""
+        min(ema, (1 + n) / (w + n)), w = train.ema_warmup (10: TensorFlow's
+        ExponentialMovingAverage with num_updates), so a short run's average is not dominated
+        by the initial weights: with a fixed 0.999, 67 % of the average after 400 iterations
+        would still be the random start. Until the decay reaches ``ema``, w = 2 gives every
+        update the same weight (a running mean), w = 3 weights update k by k; 10 keeps about
+        the last n / 9."""
         if not self.config.train.ema:
             return
-        decay = min(self.config.train.ema, (1.0 + updates) / (10.0 + updates))
+        t = self.config.train
+        decay = min(t.ema, (1.0 + updates) / (t.ema_warmup + updates))
         for average, current in zip(self.average.parameters(), self.networks["generator"].parameters()):
             average.lerp_(current, 1.0 - decay)
         for average, current in zip(self.average.buffers(), self.networks["generator"].buffers()):
