@@ -4,7 +4,7 @@ import pytest
 import motionsynth
 from motionsynth import MotionsynthError
 from motionsynth.cli.main import main
-from motionsynth.viz.render import pose_strip, render_animation
+from motionsynth.viz.render import _limits, ground_grid, pose_strip, render_animation
 from tests.helpers import recording
 
 
@@ -63,3 +63,12 @@ def test_a_takes_poses_are_labelled_with_their_segment():
         "\nknock@sad",
     ]
     assert segment_label(walk, 1.0) == ""  # not a take
+
+
+def test_the_ground_grid_lies_under_the_feet_not_at_the_bottom_of_the_view(motions):
+    low, high = _limits(motions)  # a cube: a walk spans more ground than height
+    floor = min(float(m.positions[..., 2].min()) for m in motions)
+    assert low[2] < floor - 0.1  # the view's bottom is well below the feet
+    grid = ground_grid(motions, low, high)
+    assert grid.shape == (10, 2, 3) and np.allclose(grid[..., 2], floor)
+    assert np.allclose(grid[..., 0].min(), low[0]) and np.allclose(grid[..., 1].max(), high[1])

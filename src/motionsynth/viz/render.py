@@ -51,6 +51,17 @@ def _limits(motions: Sequence[Motion]) -> tuple[np.ndarray, np.ndarray]:
     return centre - half, centre + half
 
 
+def ground_grid(motions: Sequence[Motion], low: np.ndarray, high: np.ndarray, lines: int = 5) -> np.ndarray:
+    """(2 lines, 2 ends, 3) segments of a square grid over the view's ground, at the motions'
+    lowest point: the view is a cube (``_limits``), whose bottom lies below the feet whenever
+    the motions span more ground than height, and a grid there left every figure floating."""
+    floor = min(float(m.positions[..., 2].min()) for m in motions)
+    steps = np.linspace(0.0, high[0] - low[0], lines)
+    along_y = [[(low[0] + g, low[1], floor), (low[0] + g, high[1], floor)] for g in steps]
+    along_x = [[(low[0], low[1] + g, floor), (high[0], low[1] + g, floor)] for g in steps]
+    return np.asarray(along_y + along_x)
+
+
 def render_animation(
     motions: Sequence[Motion],
     out: str | Path,
@@ -74,6 +85,7 @@ def render_animation(
     rows = -(-len(motions) // columns)
     figure = plt.figure(figsize=(3.2 * columns, 3.4 * rows), dpi=80)
     low, high = _limits(motions)
+    ground = ground_grid(motions, low, high)
     artists = []
     for i, motion in enumerate(motions):
         ax = figure.add_subplot(rows, columns, i + 1, projection="3d")
@@ -82,9 +94,6 @@ def render_animation(
         ax.set_box_aspect((1, 1, 1))
         ax.set_axis_off()
         # one collection for the ground grid and one for the bones: an artist per line took most of a frame
-        grid = np.linspace(low[0], high[0], 5)
-        ground = [[(g, low[1], low[2]), (g, high[1], low[2])] for g in grid]
-        ground += [[(low[0], g - low[0] + low[1], low[2]), (high[0], g - low[0] + low[1], low[2])] for g in grid]
         ax.add_collection3d(Line3DCollection(ground, colors="0.85", linewidths=0.6, capstyle="projecting"))
         bones = np.asarray(motion.skeleton.bones)
         lines = Line3DCollection(
