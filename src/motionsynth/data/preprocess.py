@@ -103,4 +103,4 @@ def resample(motion: Motion, fps: float = 30.0) -> Motion:
     positions = resample_poly(
         motion.positions.astype(np.float64), up, down, axis=0, padtype="line", window=_low_pass(up, down)
     )
-    return motion.with_positions(positions, fps=motion.fps * ratio.numerator / ratio.denominator)
+    return motion.with_positions(positions, fps=motion.fps * up / down)

@@ -162,7 +162,7 @@ class RolloutTrainer(AdversarialTrainer):
         them hard for the twin while easy for the control classifier, which removes the
         control classifier's pull away from its class boundaries (TAC-GAN)."""
         chunks, labels = self._chunks(fake, control)
-        return self._classifier_update(chunks, labels, iteration, norms, name="twin")
+        return self._classifier_update(chunks, labels, iteration, norms, name="twin", seen="generated")
 
     def _chunks(self, frames: torch.Tensor, control: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         f = self.config.model.future

@@ -205,15 +205,21 @@ class AdversarialTrainer(Trainer):
         return self._classifier_update(future, control, iteration, norms)
 
     def _classifier_update(
-        self, future: torch.Tensor, control: torch.Tensor, iteration: int, norms: bool, name: str = "classifier"
+        self,
+        future: torch.Tensor,
+        control: torch.Tensor,
+        iteration: int,
+        norms: bool,
+        name: str = "classifier",
+        seen: str = "real",
     ) -> dict:
         """Eq. 11 on futures (B, F, C), one Adam step of network ``name``; the logged values.
-        The control classifier learns on real futures, the rollout trainer's twin on generated ones."""
+        ``seen`` names what it learns on: the control classifier real futures, the rollout
+        trainer's twin generated ones."""
         logits = self.wrapped[name](future)
         loss = _finite(losses.classification_loss(logits, control, self.fields), name, iteration)
         self.optimisers[name].zero_grad(set_to_none=True)
         loss.backward()
-        seen = "generated" if name == "twin" else "real"
         out = {
             f"{name}/loss": float(loss.detach()),
             f"{name}/accuracy_{seen}": losses.classification_accuracy(logits.detach(), control, self.fields),

@@ -52,7 +52,7 @@ def _limits(motions: Sequence[Motion]) -> tuple[np.ndarray, np.ndarray]:
 
 
 def ground_grid(motions: Sequence[Motion], low: np.ndarray, high: np.ndarray, lines: int = 5) -> np.ndarray:
-    """(2 lines, 2 ends, 3) segments of a square grid over the view's ground, at the motions'
+    """(2 x lines, 2 ends, 3) segments of a square grid over the view's ground, at the motions'
     lowest point: the view is a cube (``_limits``), whose bottom lies below the feet whenever
     the motions span more ground than height, and a grid there left every figure floating."""
     floor = min(float(m.positions[..., 2].min()) for m in motions)
@@ -175,14 +175,13 @@ def pose_strip(
         bones = np.asarray(motion.skeleton.bones)  # (B, 2)
         colours = [_colour(motion, (a, b)) for a, b in motion.skeleton.bones]
         segments = []  # one collection per row: a line object per bone and pose took seconds to draw
+        label_height = p[..., 2].min() - 0.12
         for k, t in enumerate(np.linspace(0, motion.duration - 1 / motion.fps, poses)):
             pose = p[int(t * motion.fps)]
             base = pose[motion.skeleton.index("pelvis"), 0] if "pelvis" in motion.skeleton.joint_names else 0.0
             side = pose[:, [0, 2]] - [base - k * spacing, 0.0]  # (J, 2): X shifted to slot k, Z
             segments.append(side[bones])  # (B, 2 ends, 2)
-            ax.text(
-                k * spacing, p[..., 2].min() - 0.12, f"{t:.1f} s{segment_label(motion, t)}", fontsize=6, ha="center"
-            )
+            ax.text(k * spacing, label_height, f"{t:.1f} s{segment_label(motion, t)}", fontsize=6, ha="center")
         lines = LineCollection(np.concatenate(segments), colors=colours * poses, linewidths=1.5, capstyle="projecting")
         ax.add_collection(lines)
         ax.autoscale_view()
