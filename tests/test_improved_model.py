@@ -273,6 +273,35 @@ def test_twin_classifier_learns_generated_chunks_and_the_generator_ascends_its_l
         Config.from_toml("improved", ["loss.twin=-1.0"])
 
 
+def test_classification_target_real_asks_each_chunk_for_the_real_windows_belief(prepared):
+    config = Config.from_toml("improved", ["loss.classification_target='real'", *SMALL])
+    trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    classifier, b, chunks = trainer.networks["classifier"], config.train.batch_size, config.train.rollout_chunks
+    batches, real = [], trainer._real
+    trainer._real = lambda: batches.append(real()) or batches[-1]
+    # the second half of the seeds replayed (here: the real seeds played backwards)
+    trainer._seeds = lambda prior, control: (torch.cat([prior[: b // 2], prior[b // 2 :].flip(1)]), control)
+    outputs = []
+    classifier.register_forward_hook(lambda module, args, out: outputs.append((args[0].detach(), out.detach())))
+    totals = trainer.generator_step(0, False)
+    (_, future, control), ((seen, believed), (_, logits)) = batches[0], outputs
+    assert torch.equal(seen, future.reshape(b * chunks, config.model.future, -1))  # the real windows' chunks
+    target = torch.softmax(believed, dim=1)
+    labels = control.repeat_interleave(chunks, dim=0)
+    replayed = torch.arange(b * chunks) >= b // 2 * chunks
+    target[replayed] = labels[replayed]
+    expected = -(target * torch.log_softmax(logits, dim=1)).sum(dim=1).mean()
+    assert totals["generator/classification"] == pytest.approx(float(expected), rel=1e-5)
+    assert not torch.allclose(target[~replayed], labels[~replayed])  # a belief, not the label
+    # the label target is unchanged: the same cross-entropy as against the label's index
+    hard = losses.classification_loss(logits, labels, trainer.fields)
+    assert float(hard) == pytest.approx(float(torch.nn.functional.cross_entropy(logits, labels.argmax(1))), rel=1e-6)
+    with pytest.raises(ConfigError, match="loss.classification_target = 'real' applies to train.algorithm"):
+        Config.from_toml("paper", ["loss.classification_target='real'"])
+    with pytest.raises(ConfigError, match="loss.classification_target must be 'label' or 'real', got 'soft'"):
+        Config.from_toml("improved", ["loss.classification_target='soft'"])
+
+
 def test_options_of_a_network_the_run_does_not_build_are_refused_not_ignored():
     # the sequence critic exists only for train.algorithm 'rollout': the paper's trainer has its own critic
     with pytest.raises(ConfigError, match="model.critic_projection applies to the sequence critic"):

@@ -40,6 +40,7 @@ class LossConfig:
     diversity: float = 0.0  # rollout trainer: pairs of rollouts from one seed with other noise should differ (DSGAN)
     diversity_bound: float = 0.5  # the most the diversity term asks for: output / noise distance ratio
     twin: float = 0.0  # rollout trainer: TAC-GAN's twin classifier, learnt on generated chunks; the generator gains -twin x its CE
+    classification_target: str = "label"  # rollout trainer: "label" or "real" (the belief on the real chunk)
 
     def __post_init__(self) -> None:
         if self.skeleton_form not in ("length", "relative", "vector"):
@@ -50,6 +51,10 @@ class LossConfig:
             raise ConfigError(f"loss.blend_form must be 'position' or 'velocity', got {self.blend_form!r}")
         if self.blend_seams not in ("first", "every"):
             raise ConfigError(f"loss.blend_seams must be 'first' or 'every', got {self.blend_seams!r}")
+        if self.classification_target not in ("label", "real"):
+            raise ConfigError(
+                f"loss.classification_target must be 'label' or 'real', got {self.classification_target!r}"
+            )
         for name in ("gradient_penalty", "skeleton", "blend", "classification", "speed", "contact", "diversity",
                      "diversity_bound", "twin"):  # fmt: skip
             if getattr(self, name) < 0:
@@ -179,6 +184,12 @@ class Config:
                     f"loss.{term} applies to train.algorithm 'rollout' only (it judges the rollouts of its "
                     f"generator step), not model.kind {m.kind!r} with train.algorithm {t.algorithm!r}"
                 )
+        if self.loss.classification_target != "label" and not self.rollout_training:
+            raise ConfigError(
+                f"loss.classification_target = {self.loss.classification_target!r} applies to train.algorithm "
+                f"'rollout' only (its targets are the real windows of its rollouts), not model.kind {m.kind!r} "
+                f"with train.algorithm {t.algorithm!r}"
+            )
         if self.loss.diversity and not m.noise:
             raise ConfigError("loss.diversity needs the generator's noise input (model.noise > 0): it asks "
                               "rollouts from one seed with other noise to differ")  # fmt: skip

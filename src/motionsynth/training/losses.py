@@ -109,9 +109,20 @@ def diversity_loss(
 
 
 def classification_loss(logits: torch.Tensor, control: torch.Tensor, fields: Mapping[str, slice]) -> torch.Tensor:
-    """Eq. 11: cross-entropy of the control label, summed over the control vector's fields."""
+    """Eq. 11: cross-entropy of the control label, summed over the control vector's fields.
+    ``control`` may hold a probability distribution per field instead of a one-hot label: the
+    cross-entropy is then against that distribution (the rollout trainer's ``loss.
+    classification_target = "real"``)."""
     check_shape("logits", logits, tuple(control.shape))
-    return sum(F.cross_entropy(logits[:, block], control[:, block].argmax(dim=-1)) for block in fields.values())
+    return sum(F.cross_entropy(logits[:, block], control[:, block]) for block in fields.values())
+
+
+def beliefs(logits: torch.Tensor, fields: Mapping[str, slice]) -> torch.Tensor:
+    """The classifier's probabilities per field, laid out as the control vector."""
+    out = torch.zeros_like(logits)
+    for block in fields.values():
+        out[:, block] = logits[:, block].softmax(dim=-1)
+    return out
 
 
 def classification_accuracy(logits: torch.Tensor, control: torch.Tensor, fields: Mapping[str, slice]) -> float:

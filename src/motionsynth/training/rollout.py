@@ -230,6 +230,18 @@ class RolloutTrainer(AdversarialTrainer):
 
         return (sliding(generated) - sliding(real)).clamp_min(0).mean()
 
+    def _real_beliefs(self, classifier, prior, future, seeds, labels: torch.Tensor) -> torch.Tensor:
+        """``loss.classification_target = "real"``: the classification term's target for each
+        chunk of a rollout from a real seed is the control classifier's belief on the real
+        window's chunk at the same place, so a generated chunk is asked to be as recognisable
+        as the real motion that followed its seed, no more (a still stretch of a lift is
+        ambiguous in the real data too); chunks of replayed seeds keep their one-hot label."""
+        fresh = (seeds == prior).flatten(1).all(dim=1).repeat_interleave(self.config.train.rollout_chunks)
+        with torch.no_grad():
+            real_chunks, _ = self._chunks(future, labels[:: self.config.train.rollout_chunks])
+            believed = losses.beliefs(classifier(real_chunks), self.fields)
+        return torch.where(fresh[:, None], believed, labels)
+
     def classifier_step(self, iteration: int, norms: bool) -> dict:
         _, future, control = self._real()
         chunks, labels = self._chunks(future, control)
@@ -255,6 +267,8 @@ class RolloutTrainer(AdversarialTrainer):
                 fake = self._rollout(self.wrapped["rollout"], seeds, control, noise)
                 unramped = generator.unramped_first or ()
                 chunks, labels = self._chunks(fake, control)
+                if w.classification_target == "real":
+                    labels = self._real_beliefs(classifier, prior, future, seeds, labels)
                 terms = {
                     "adversarial": losses.generator_adversarial_loss(critic(torch.cat([seeds, fake], 1), control)),
                     "blend": self._blend(seeds, fake, unramped),
