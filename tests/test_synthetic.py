@@ -3,8 +3,8 @@ import warnings
 
 import numpy as np
 import pytest
+from joblib import Parallel, delayed
 from sklearn.linear_model import LogisticRegression
-from sklearn.model_selection import LeaveOneGroupOut, cross_val_predict
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
@@ -124,6 +124,22 @@ def window_features(p):
     return np.concatenate([x.mean(0), x.std(0), np.abs(np.diff(x, axis=0)).mean(0) * p.fps, [p.duration]])
 
 
+def leave_one_subject_out(features, labels, subjects):
+    """Logistic regression's predictions for each subject's windows, trained on the other
+    subjects'. Each fold starts from the previous fold's weights (warm start): the problem is
+    convex, so it reaches the same optimum as from zero, in about a third of the iterations."""
+    classifier = LogisticRegression(max_iter=2000, C=0.1, warm_start=True)
+    predicted = np.empty_like(labels)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for subject in np.unique(subjects):
+            test = subjects == subject
+            scaler = StandardScaler().fit(features[~test])
+            classifier.fit(scaler.transform(features[~test]), labels[~test])
+            predicted[test] = classifier.predict(scaler.transform(features[test]))
+    return predicted
+
+
 def test_recognition_proxy_lands_in_its_measured_band(pieces):
     """A cheap proxy of ``data calibrate --recognition`` (docs/synthetic.md): logistic regression
     on per-window summary features, leave-one-subject-out, on every third window of the default
@@ -133,21 +149,18 @@ def test_recognition_proxy_lands_in_its_measured_band(pieces):
     pieces = pieces[::3]
     features = np.stack([window_features(p) for p in pieces])
     subjects = np.array([p.subject for p in pieces])
+    names = ("action", "affect")
+    labels = {name: np.array([p.labels[name] for p in pieces]) for name in names}
+    predicted = Parallel(n_jobs=2)(delayed(leave_one_subject_out)(features, labels[n], subjects) for n in names)
+    accuracy = {name: float((p == labels[name]).mean()) for name, p in zip(names, predicted)}
+    walking = labels["action"] == "walk"
+    repetition = np.array([p.metadata["repetition"] for p in pieces])
+    train, test = walking & (repetition == 1), walking & (repetition == 2)
     classifier = make_pipeline(StandardScaler(), LogisticRegression(max_iter=2000, C=0.1))
-    accuracy = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for name in ("action", "affect"):
-            labels = np.array([p.labels[name] for p in pieces])
-            predicted = cross_val_predict(
-                classifier, features, labels, groups=subjects, cv=LeaveOneGroupOut(), n_jobs=2
-            )
-            accuracy[name] = float((predicted == labels).mean())
-        walking = np.array([p.labels["action"] == "walk" for p in pieces])
-        repetition = np.array([p.metadata["repetition"] for p in pieces])
-        train, test = walking & (repetition == 1), walking & (repetition == 2)
         classifier.fit(features[train], subjects[train])
-        accuracy["identity"] = float((classifier.predict(features[test]) == subjects[test]).mean())
+    accuracy["identity"] = float((classifier.predict(features[test]) == subjects[test]).mean())
     print("synthetic library, logistic regression:", accuracy)
     assert BAND["action"][0] <= accuracy["action"] <= BAND["action"][1], accuracy
     assert BAND["affect"][0] <= accuracy["affect"] <= BAND["affect"][1], accuracy
