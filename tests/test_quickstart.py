@@ -9,8 +9,12 @@ from motionsynth.workflows.quickstart import quickstart
 def test_quickstart_end_to_end_with_tiny_networks(tmp_path, capsys):
     """Every stage of the main job (library, prepare, train, generate, check) in seconds."""
     code = main(["quickstart", "--out", str(tmp_path), "--iterations", "2", "--config", "smoke", "--no-pictures"])
-    out = capsys.readouterr().out
+    captured = capsys.readouterr()
+    out = captured.out
     assert code in (0, 1) and "SYNTHETIC" in out and "bone_length_error" in out
+    # a line for each stage after training, on stderr (stdout is the report)
+    assert "checking samples and 30 s rollouts of every action" in captured.err
+    assert "measuring the timeline walk:5,knock:5,lift:5,throw:5" in captured.err
     report = json.loads((tmp_path / "quickstart.json").read_text())
     assert set(report["checks"]) == {
         "bone_length_error_below_5_percent", "seam_jump_at_most_twice_real_step",

@@ -10,6 +10,7 @@ trained on real data only, and 30 s rollouts (bones, acceleration, energy, alive
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -64,13 +65,23 @@ def quickstart(
     data_path = prepared_data(out, spec, progress)
     overrides = [f"train.iterations={iterations}"] if iterations else []
     run = train(Config.from_toml(config, overrides), data_path, out / "runs", progress=progress)
+    _say(progress, f"checking samples and {ROLLOUT_SECONDS:g} s rollouts of every action against held-out real data")
     report = check_samples(run, data_path, out / "samples.npz")
+    _say(progress, f"measuring the timeline {MEASURED_TIMELINE} ({SAMPLES_PER_ACTION} takes)")
     report["timeline"] = measure_timeline(run, data_path)
     report["data"] = "SYNTHETIC (motionsynth's built-in library; not motion capture)"
     report["run"] = str(run)
+    if pictures:
+        _say(progress, "drawing real and generated side by side (samples.gif, pose strips, timeline.gif)")
     report["pictures"] = draw_pictures(run, data_path, out, progress) if pictures else {}
     write_bytes_atomic(out / "quickstart.json", json.dumps(report, indent=2).encode())
     return report
+
+
+def _say(progress: bool, text: str) -> None:
+    """A stage line on stderr (stdout carries the report)."""
+    if progress:
+        print(text, file=sys.stderr, flush=True)
 
 
 def draw_pictures(run: Path, data_path: Path, out: Path, progress: bool) -> dict:
