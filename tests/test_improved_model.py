@@ -293,9 +293,6 @@ def test_classification_target_real_asks_each_chunk_for_the_real_windows_belief(
     expected = -(target * torch.log_softmax(logits, dim=1)).sum(dim=1).mean()
     assert totals["generator/classification"] == pytest.approx(float(expected), rel=1e-5)
     assert not torch.allclose(target[~replayed], labels[~replayed])  # a belief, not the label
-    # the label target is unchanged: the same cross-entropy as against the label's index
-    hard = losses.classification_loss(logits, labels, trainer.fields)
-    assert float(hard) == pytest.approx(float(torch.nn.functional.cross_entropy(logits, labels.argmax(1))), rel=1e-6)
     with pytest.raises(ConfigError, match="loss.classification_target = 'real' applies to train.algorithm"):
         Config.from_toml("paper", ["loss.classification_target='real'"])
     with pytest.raises(ConfigError, match="loss.classification_target must be 'label' or 'real', got 'soft'"):

@@ -109,12 +109,16 @@ def diversity_loss(
 
 
 def classification_loss(logits: torch.Tensor, control: torch.Tensor, fields: Mapping[str, slice]) -> torch.Tensor:
-    """Eq. 11: cross-entropy of the control label, summed over the control vector's fields.
-    ``control`` may hold a probability distribution per field instead of a one-hot label: the
-    cross-entropy is then against that distribution (the rollout trainer's ``loss.
-    classification_target = "real"``)."""
+    """Eq. 11: cross-entropy of the control label, summed over the control vector's fields."""
     check_shape("logits", logits, tuple(control.shape))
-    return sum(F.cross_entropy(logits[:, block], control[:, block]) for block in fields.values())
+    return sum(F.cross_entropy(logits[:, block], control[:, block].argmax(dim=-1)) for block in fields.values())
+
+
+def soft_classification_loss(logits: torch.Tensor, target: torch.Tensor, fields: Mapping[str, slice]) -> torch.Tensor:
+    """Eq. 11 against a probability distribution per field instead of a one-hot label (the
+    rollout trainer's ``loss.classification_target = "real"``), summed over the fields."""
+    check_shape("logits", logits, tuple(target.shape))
+    return sum(F.cross_entropy(logits[:, block], target[:, block]) for block in fields.values())
 
 
 def beliefs(logits: torch.Tensor, fields: Mapping[str, slice]) -> torch.Tensor:

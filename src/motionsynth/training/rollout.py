@@ -268,11 +268,14 @@ class RolloutTrainer(AdversarialTrainer):
                 unramped = generator.unramped_first or ()
                 chunks, labels = self._chunks(fake, control)
                 if w.classification_target == "real":
-                    labels = self._real_beliefs(classifier, prior, future, seeds, labels)
+                    target = self._real_beliefs(classifier, prior, future, seeds, labels)
+                    classification = losses.soft_classification_loss(classifier(chunks), target, self.fields)
+                else:
+                    classification = losses.classification_loss(classifier(chunks), labels, self.fields)
                 terms = {
                     "adversarial": losses.generator_adversarial_loss(critic(torch.cat([seeds, fake], 1), control)),
                     "blend": self._blend(seeds, fake, unramped),
-                    "classification": losses.classification_loss(classifier(chunks), labels, self.fields),
+                    "classification": classification,
                 }
                 weights = {"adversarial": 1.0, "blend": w.blend, "classification": w.classification}
                 pieces = self._after_real_seeds(prior, future, seeds, fake) if w.speed or w.contact else None
