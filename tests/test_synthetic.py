@@ -127,7 +127,8 @@ def window_features(p):
 def leave_one_subject_out(features, labels, subjects):
     """Logistic regression's predictions for each subject's windows, trained on the other
     subjects'. Each fold starts from the previous fold's weights (warm start): the problem is
-    convex, so it reaches the same optimum as from zero, in about a third of the iterations."""
+    convex, so it reaches the same optimum as from zero (to the solver's tolerance) in a third
+    (action) to two thirds (affect) of the iterations."""
     classifier = LogisticRegression(max_iter=2000, C=0.1, warm_start=True)
     predicted = np.empty_like(labels)
     with warnings.catch_warnings():
