@@ -267,10 +267,7 @@ def test_twin_classifier_learns_generated_chunks_and_the_generator_ascends_its_l
                 + w.classification * totals["generator/classification"] + w.contact * totals["generator/contact"]
                 + w.twin * totals["generator/twin"])  # fmt: skip
     assert totals["generator/loss"] == pytest.approx(expected, rel=1e-5)
-    with pytest.raises(ConfigError, match="loss.twin applies to train.algorithm 'rollout' only"):
-        Config.from_toml("paper", ["loss.twin=1.0"])
-    with pytest.raises(ConfigError, match="loss.twin must not be negative"):
-        Config.from_toml("improved", ["loss.twin=-1.0"])
+    _refused_off_the_rollout_trainer_and_when_negative("twin")
 
 
 def test_classification_target_real_asks_each_chunk_for_the_real_windows_belief(prepared):
@@ -595,6 +592,14 @@ def test_smoothing_by_names_labels_of_the_data_and_survives_a_checkpoint(prepare
     assert synthesizer.generator.smoothing.shape[0] == 3  # the kernels of 2, 1 and 0.5 frames
 
 
+def _refused_off_the_rollout_trainer_and_when_negative(term):
+    """A rollout-trainer loss weight: refused with the paper's trainer, and refused below 0."""
+    with pytest.raises(ConfigError, match=f"loss.{term} applies to train.algorithm 'rollout' only"):
+        Config.from_toml("paper", [f"loss.{term}=1.0"])
+    with pytest.raises(ConfigError, match=f"loss.{term} must not be negative"):
+        Config.from_toml("improved", [f"loss.{term}=-1.0"])
+
+
 def _term(trainer, name):
     """The rollout trainer's ``name`` term as the generator step calls it, on (prior, future,
     seeds, fake)."""
@@ -621,10 +626,7 @@ def test_speed_term_compares_each_chunks_speed_with_the_real_windows_after_real_
         float(speed(prior[1::2], future[1::2], prior[1::2], still[1::2])), rel=1e-5
     )
     assert trainer.generator_step(0, False)["generator/speed"] > 1.0  # an untrained generator holds the pose
-    with pytest.raises(ConfigError, match="loss.speed applies to train.algorithm 'rollout' only"):
-        Config.from_toml("paper", ["loss.speed=1.0"])
-    with pytest.raises(ConfigError, match="loss.speed must not be negative"):
-        Config.from_toml("improved", ["loss.speed=-1.0"])
+    _refused_off_the_rollout_trainer_and_when_negative("speed")
 
 
 def test_contact_term_counts_only_ground_sliding_beyond_the_real_windows_after_real_seeds(prepared):
@@ -654,10 +656,7 @@ def test_contact_term_counts_only_ground_sliding_beyond_the_real_windows_after_r
     trainer._after_real_seeds = lambda *a: calls.append(1) or after(*a)
     terms = trainer.generator_step(0, False)
     assert len(calls) == 1 and {"generator/contact", "generator/speed"} <= set(terms)  # one set of rollouts for both
-    with pytest.raises(ConfigError, match="loss.contact applies to train.algorithm 'rollout' only"):
-        Config.from_toml("paper", ["loss.contact=1.0"])
-    with pytest.raises(ConfigError, match="loss.contact must not be negative"):
-        Config.from_toml("improved", ["loss.contact=-1.0"])
+    _refused_off_the_rollout_trainer_and_when_negative("contact")
 
 
 def test_diversity_term_pays_for_ignored_noise_and_pairs_the_generator_batch(prepared):
