@@ -185,7 +185,7 @@ class RolloutTrainer(AdversarialTrainer):
         """The rollouts from real seeds (not replayed ones) beside the real windows they were
         seeded from, in metres: (seed, generated, real), the latter two with the seed's last
         frame in front so their first step is the seam; None when no seed is real."""
-        fresh = (seeds == prior).flatten(1).all(dim=1)
+        fresh = self._fresh(prior, seeds)
         if not fresh.any():
             return None
         last = prior[fresh, -1:]
@@ -230,15 +230,20 @@ class RolloutTrainer(AdversarialTrainer):
 
         return (sliding(generated) - sliding(real)).clamp_min(0).mean()
 
-    def _real_beliefs(self, classifier, prior, future, seeds, labels: torch.Tensor) -> torch.Tensor:
+    @staticmethod
+    def _fresh(prior: torch.Tensor, seeds: torch.Tensor) -> torch.Tensor:
+        """(B,) whether each rollout's seed is the real one (not replayed by ``_seeds``)."""
+        return (seeds == prior).flatten(1).all(dim=1)
+
+    def _real_beliefs(self, classifier, prior, future, seeds, control: torch.Tensor) -> torch.Tensor:
         """``loss.classification_target = "real"``: the classification term's target for each
         chunk of a rollout from a real seed is the control classifier's belief on the real
         window's chunk at the same place, so a generated chunk is asked to be as recognisable
         as the real motion that followed its seed, no more (a still stretch of a lift is
         ambiguous in the real data too); chunks of replayed seeds keep their one-hot label."""
-        fresh = (seeds == prior).flatten(1).all(dim=1).repeat_interleave(self.config.train.rollout_chunks)
+        fresh = self._fresh(prior, seeds).repeat_interleave(self.config.train.rollout_chunks)
+        real_chunks, labels = self._chunks(future, control)
         with torch.no_grad():
-            real_chunks, _ = self._chunks(future, labels[:: self.config.train.rollout_chunks])
             believed = losses.beliefs(classifier(real_chunks), self.fields)
         return torch.where(fresh[:, None], believed, labels)
 
@@ -268,7 +273,7 @@ class RolloutTrainer(AdversarialTrainer):
                 unramped = generator.unramped_first or ()
                 chunks, labels = self._chunks(fake, control)
                 if w.classification_target == "real":
-                    target = self._real_beliefs(classifier, prior, future, seeds, labels)
+                    target = self._real_beliefs(classifier, prior, future, seeds, control)
                     classification = losses.soft_classification_loss(classifier(chunks), target, self.fields)
                 else:
                     classification = losses.classification_loss(classifier(chunks), labels, self.fields)
