@@ -9,7 +9,9 @@ For one model of the folder, with the scoreboard's own evaluator (cached) and cl
 - how far other noise moves the continuation of one seed, against the distance between the
   continuations of two seeds of the same action (does the generator use its noise?);
 - the spread of mean joint speed of the generated and the real continuations, per action, and
-  how far a continuation's speed follows its seed's.
+  how far a continuation's speed follows its seed's;
+- per action and affect: the CAS classifier's recall on held-out real clips, and the mean
+  joint speed of the generated and the real continuations (does the motion follow its affect?).
 
     python benchmarks/bench_cas_gap.py DIR [--model improved]
 """
@@ -122,6 +124,28 @@ def main() -> None:
         f"correlation of a real continuation's speed with its seed's {np.corrcoef(r[arms], seed_speed[arms])[0, 1]:.2f}, "
         f"with the generated continuation's {np.corrcoef(r[arms], g[arms])[0, 1]:.2f} (arm actions)"
     )
+    by_affect(prepared, test, train, predicted, y, classes, g, r)
+
+
+def by_affect(prepared, test, train, predicted, y, classes, generated_speed, real_speed) -> None:
+    """Per action and affect: recall of the CAS classifier on held-out real clips, and the
+    median speed (m/s) of the generated and the real continuations of the training windows."""
+    if "affect" not in prepared.labels or len(set(prepared.labels["affect"].tolist())) < 2:
+        return
+    affects = sorted(set(prepared.labels["affect"].tolist()))
+    test_affect, train_affect = prepared.labels["affect"][test], prepared.labels["affect"][train]
+    actions = prepared.labels["action"][train]
+    print(f"per affect ({', '.join(affects)}): CAS recall on held-out real | median speed m/s, generated (real):")
+    for k, c in enumerate(classes):
+        recall = [
+            f"{np.mean(predicted[m] == k):.2f}" if m.any() else "-"
+            for m in ((y == k) & (test_affect == a) for a in affects)
+        ]
+        speeds = [
+            f"{np.median(generated_speed[m]):.3f} ({np.median(real_speed[m]):.3f})" if m.any() else "-"
+            for m in ((actions == c) & (train_affect == a) for a in affects)
+        ]
+        print(f"  {c}: {' / '.join(recall)} | {' / '.join(speeds)}")
 
 
 if __name__ == "__main__":
