@@ -29,9 +29,10 @@ from motionsynth.data.prepare import load_prepared
 from motionsynth.data.synthetic.library import NOISE_M, cache_dir
 from motionsynth.evaluation import quality
 from motionsynth.evaluation.recogniser import evaluator_of, flat
+from motionsynth.evaluation.scoreboard import generated_only_predictions
 from motionsynth.generation import Synthesizer
 from motionsynth.generation.synthesizer import generate_for_windows
-from motionsynth.workflows.compare import generated_only_predictions, presets
+from motionsynth.workflows.compare import presets
 
 
 def speed(clips: np.ndarray, fps: np.ndarray) -> np.ndarray:

@@ -17,7 +17,7 @@ import numpy as np
 from motionsynth.data.prepare import PrepareOptions, prepare
 from motionsynth.data.synthetic import library
 from motionsynth.evaluation import quality
-from motionsynth.workflows.compare import action_index
+from motionsynth.evaluation.scoreboard import action_index
 
 
 def acceleration_by_action(subjects: int, noise_m: float) -> dict[str, float]:

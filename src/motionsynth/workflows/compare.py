@@ -26,7 +26,6 @@ import numpy as np
 
 from motionsynth.core.atomic import write_bytes_atomic
 from motionsynth.core.errors import ConfigError, DataError
-from motionsynth.core.skeleton import bone_lengths
 from motionsynth.data.prepare import (
     PreparedData,
     PrepareOptions,
@@ -38,9 +37,16 @@ from motionsynth.data.prepare import (
     subset,
 )
 from motionsynth.evaluation import quality
-from motionsynth.evaluation.classify import ClassifierConfig, Pool, Task, train_batched
-from motionsynth.evaluation.metrics import frame_steps, joint_angles
-from motionsynth.evaluation.recogniser import Evaluator, evaluator_of, flat, recall_per_class
+from motionsynth.evaluation.classify import ClassifierConfig
+from motionsynth.evaluation.recogniser import Evaluator, evaluator_of, flat
+from motionsynth.evaluation.scoreboard import (
+    action_index,
+    classification_accuracy_score,
+    real_reference,
+    rollout_measures,
+    rollout_positions,
+    rollout_seeds,
+)
 from motionsynth.generation import Synthesizer
 from motionsynth.training.checkpoint import checkpoints, load_checkpoint
 from motionsynth.training.config import Config, framing
@@ -52,9 +58,6 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 SCHEMA = 1
-# Real arm actions hardly ever skate (ratio ~0), so the skating ratio is taken as
-# (generated + 0.01) / (real + 0.01): one skating frame pair in a hundred is the tolerance.
-SKATING_EPSILON = 0.01
 STATISTICS = (
     "FID: random halves A/B of the held-out real clips; floor = FID(A, B), model = FID(clips generated from A's seeds, B), "
     "both N/2 vs N/2; diversity and multimodality from pairs drawn without replacement; mean and 1.96 std / sqrt(n) over "
@@ -334,49 +337,6 @@ def _train(stages: Stages, name: str, config: Config, data: Path) -> Path:
     return run
 
 
-# --- measures ---------------------------------------------------------------------------------
-
-
-def action_index(prepared: PreparedData, index: np.ndarray) -> dict[str, np.ndarray]:
-    actions = prepared.labels["action"][index]
-    return {a: index[actions == a] for a in sorted(set(actions.tolist()))}
-
-
-def rollout_seeds(index: np.ndarray, count: int) -> np.ndarray:
-    """``count`` windows evenly spaced over ``index``."""
-    return index[np.linspace(0, index.size - 1, min(count, index.size)).astype(int)]
-
-
-def real_reference(prepared: PreparedData, test: np.ndarray, prior: int, future: int) -> dict:
-    """Real held-out data's own values of every measure (the denominators of the ratios);
-    ``prior`` and ``future``: the models' seed and chunk lengths."""
-    out = {}
-    rng = np.random.default_rng(0)
-    for action, index in action_index(prepared, test).items():
-        clips = prepared.windows[index].astype(np.float64)
-        fps = prepared.fps[index]
-        segments = flat(clips[:, prior:])
-        half = len(segments) // 2
-        order = rng.permutation(len(segments))
-        out[action] = {
-            "clips": int(len(index)),
-            "fps_median": float(np.median(fps)),
-            "acceleration_m_per_s2": quality.per_clip(quality.acceleration, clips, fps),
-            "energy_m_per_s": quality.per_clip(quality.energy, clips, fps),
-            "foot_skating_ratio": quality.per_clip(
-                lambda c, f: quality.skating_ratio(c, f, prepared.skeleton), clips, fps
-            ),
-            "median_frame_step_m": float(np.median(frame_steps(clips))),
-            "npss_real_vs_real": quality.npss(segments[order[:half]], segments[order[half:]]),
-        }
-        chunks = (clips.shape[1] - prior) // future  # a block of the chunk-locked share: one real continuation
-        out[action].update(chunk_locked_chunks=None, chunk_locked_share=None)  # a block needs 2 chunks
-        if chunks >= 2:
-            share = quality.chunk_locked_share(joint_angles(clips[:, prior:], prepared.skeleton), future, chunks)
-            out[action].update(chunk_locked_chunks=chunks, chunk_locked_share=share)
-    return out
-
-
 def _scores(stages: Stages, name: str, run: Path, prepared: PreparedData, evaluator: Evaluator, real: dict) -> dict:
     path = stages.out / "models" / name / "scores.json"
     if path.is_file():
@@ -397,7 +357,7 @@ def _scores(stages: Stages, name: str, run: Path, prepared: PreparedData, evalua
         lambda rep: (g_features, g_predicted), r_features, y, evaluator.classes, p.repetitions
     )
     stages.say("      classification accuracy score (a classifier trained on generated clips only)")
-    cas = _classification_accuracy_score(synthesizer, prepared, train_index, real_clips, y, evaluator, p)
+    cas = classification_accuracy_score(synthesizer, prepared, train_index, real_clips, y, evaluator, p.classifier)
     stages.say(f"      {p.rollout_seconds:g} s rollouts, {p.rollout_samples} per action")
     rollouts = {
         action: rollout_measures(synthesizer, prepared, index, p.rollout_seconds, p.rollout_samples, real[action])
@@ -418,107 +378,6 @@ def _scores(stages: Stages, name: str, run: Path, prepared: PreparedData, evalua
     }
     write_bytes_atomic(path, json.dumps(scores, indent=1).encode())
     return scores
-
-
-def _classification_accuracy_score(synthesizer, prepared, train_index, real_clips, y, evaluator, p) -> dict:
-    """Ravuri & Vinyals' score: a classifier trained only on clips generated from the training
-    subjects' seeds (with their labels), tested on held-out real clips, over the accuracy of
-    the same classifier trained on real clips (the evaluator's)."""
-    from motionsynth.generation import generate_for_windows
-
-    clips = flat(generate_for_windows(synthesizer, prepared, train_index, seed=7))
-    labels = evaluator.labels(prepared.labels["action"][train_index])
-    predicted = generated_only_predictions(clips, labels, real_clips, y, evaluator.classes, p.classifier)
-    accuracy = float(np.mean(predicted == y))
-    recall = recall_per_class(predicted, y, evaluator.classes)
-    return {
-        "accuracy": accuracy,
-        "real_trained_accuracy": evaluator.accuracy,
-        "score": accuracy / max(evaluator.accuracy, 1e-12),
-        "per_action": {c: recall[c] / max(evaluator.recall[c], 1e-12) for c in evaluator.classes},
-        "per_action_recall": recall,
-    }
-
-
-def generated_only_predictions(clips, labels, real_clips, y, classes, classifier: ClassifierConfig) -> np.ndarray:
-    """The CAS classifier's predictions for ``real_clips``: trained on the (N, T, C) generated
-    ``clips`` with their ``labels`` only (seed 0)."""
-    pool = Pool(np.concatenate([clips, real_clips]), np.concatenate([labels, y]), classes)
-    task = Task("generated-only", np.arange(len(clips)), np.arange(len(clips), len(clips) + len(y)), seed=0)
-    return train_batched(pool, [task], classifier)[0]
-
-
-def rollout_measures(
-    synthesizer: Synthesizer, prepared: PreparedData, index: np.ndarray, seconds: float, samples: int, real: dict
-) -> dict:
-    """The long-horizon measures of ``samples`` rollouts of ``seconds`` from seeds among
-    windows ``index`` (one action), against that action's real reference values."""
-    seeds = rollout_seeds(index, samples)
-    positions, fps = rollout_positions(synthesizer, prepared, seeds, seconds)
-    c = synthesizer.config.model
-    skeleton = prepared.skeleton
-    seed_part = positions[:, : c.prior]
-    reference = bone_lengths(seed_part, skeleton.bones).mean(axis=1)
-    per_second = quality.bone_error_by_second(
-        positions[:, c.prior :], reference, skeleton.bones, fps
-    )  # generated frames
-    second = max(1, int(round(fps)))
-    early = positions[:, second : 5 * second]
-    late = positions[:, -5 * second :]
-    window = prepared.windows.shape[1] - c.prior
-    ground = seed_part[:, :, skeleton.ankles, 2].min(axis=(1, 2))
-    real_segments = flat(prepared.windows[index, c.prior :])
-    npss_early = quality.npss(flat(quality.segments(positions, c.prior, 5 * second, window)), real_segments)
-    npss_late = quality.npss(
-        flat(quality.segments(positions, positions.shape[1] - 5 * second, positions.shape[1], window)), real_segments
-    )
-    late_energy = quality.energy(late, fps)
-    skating = quality.skating_ratio(positions[:, c.prior :], fps, skeleton, ground)
-    finite = bool(np.isfinite(positions).all() and np.abs(positions).max() < 10.0)
-    chunks = real["chunk_locked_chunks"]  # blocks as long as the real reference's (None: windows too short)
-    generated = positions[:, c.prior :]
-    locked = None
-    if chunks is not None and generated.shape[1] >= chunks * c.future:
-        locked = quality.chunk_locked_share(joint_angles(generated, skeleton), c.future, chunks)
-    return {
-        "samples": int(len(seeds)),
-        "fps": fps,
-        "frames": int(positions.shape[1]),
-        "bone_error_1_5s": float(quality.bone_error_by_second(early, reference, skeleton.bones, fps).mean()),
-        "bone_error_25_30s": float(quality.bone_error_by_second(late, reference, skeleton.bones, fps).mean()),
-        "bone_error_max_per_second": float(per_second.max()),
-        "acceleration_25_30s_over_real": quality.acceleration(late, fps) / real["acceleration_m_per_s2"],
-        "energy_25_30s_over_real": late_energy / real["energy_m_per_s"],
-        "energy_1_5s_over_real": quality.energy(early, fps) / real["energy_m_per_s"],
-        "foot_skating": skating,
-        "foot_skating_over_real": (skating + SKATING_EPSILON) / (real["foot_skating_ratio"] + SKATING_EPSILON),
-        "npss_0_5s": npss_early,
-        "npss_25_30s": npss_late,
-        "npss_late_over_early": npss_late / max(npss_early, 1e-12),
-        "seam_jump_over_real_step": quality.seam_ratio(positions, c.prior, c.future, real["median_frame_step_m"]),
-        "chunk_locked_share": locked,
-        "chunk_locked_over_real": None if locked is None else locked / max(real["chunk_locked_share"], 1e-12),
-        "frozen": bool(late_energy < 0.1 * real["energy_m_per_s"]),
-        "exploding": not finite,
-    }
-
-
-def rollout_positions(
-    synthesizer: Synthesizer, prepared: PreparedData, seeds: np.ndarray, seconds: float
-) -> tuple[np.ndarray, float]:
-    """(N, T, J, 3) metres: ``seconds`` of motion (seed included) continuing the first P frames
-    of windows ``seeds``, conditioned on their labels, at their median frame rate."""
-    c = synthesizer.config.model
-    spec = synthesizer.spec
-    fps = float(np.median(prepared.fps[seeds]))
-    frames = int(round(seconds * fps))
-    steps = -(-(frames - c.prior) // c.future)
-    prior = synthesizer.normaliser.transform(prepared.windows[seeds, : c.prior]).reshape(len(seeds), c.prior, -1)
-    control = np.stack([spec.encode({f: str(prepared.labels[f][i]) for f in spec.fields}) for i in seeds])
-    generated = synthesizer.continue_normalised(prior, control, steps, seed=0)
-    sequences = np.concatenate([prior, generated], axis=1)[:, :frames]
-    positions = synthesizer.normaliser.inverse(sequences).reshape(len(seeds), frames, -1, 3)
-    return positions.astype(np.float64), fps
 
 
 def _pictures(stages: Stages, runs: dict, prepared: PreparedData, test: np.ndarray) -> dict:

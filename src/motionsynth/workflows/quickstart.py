@@ -89,9 +89,9 @@ def draw_pictures(run: Path, data_path: Path, out: Path, progress: bool) -> dict
     per action above the continuation of its seed, the same as a pose strip, a pose strip of
     30 s rollouts with the real window on top, and the viewer page of every sample."""
     from motionsynth.core.motion import Motion
+    from motionsynth.evaluation.scoreboard import rollout_positions
     from motionsynth.formats.npz import read_npz
     from motionsynth.viz.viewer import write_viewer
-    from motionsynth.workflows.compare import rollout_positions
 
     written = {"viewer": str(write_viewer(read_npz(out / "samples.npz"), out / "samples.html"))}
     try:
@@ -172,7 +172,7 @@ def check_samples(run: Path, data_path: Path, samples_path: Path, step: int | No
     """Generate from held-out subjects' seeds for every action and measure the results against
     the held-out real windows; the recogniser is trained on the real training split only."""
     from motionsynth.data.synthetic.library import cache_dir
-    from motionsynth.workflows.compare import real_reference, rollout_measures
+    from motionsynth.evaluation.scoreboard import real_reference, rollout_measures
 
     data = load_prepared(data_path)
     synthesizer = Synthesizer.from_run(run, step=step)
