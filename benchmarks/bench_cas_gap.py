@@ -61,19 +61,28 @@ def noise_use(actions: np.ndarray, features: np.ndarray, again: np.ndarray, real
         )
 
 
+def compare_folder(folder: Path, model: str):
+    """A finished compare folder's preset, prepared data, the model's run, its synthesizer (latest
+    checkpoint) and the scoreboard's evaluator (cached)."""
+    board = json.loads((folder / "scoreboard.json").read_text())
+    p = presets()[board["preset"]["name"]]
+    data_path = Path(board["data"]["source"])
+    prepared = load_prepared(data_path if (data_path / "manifest.json").is_file() else folder / "prepared")
+    run = folder / board["runs"][model]
+    synthesizer = Synthesizer.from_run(run)
+    test, train = prepared.select("test"), prepared.select("train")
+    evaluator = evaluator_of(prepared, train, test, "action", synthesizer.config.model.prior, p.classifier, cache_dir())
+    return p, prepared, run, synthesizer, evaluator
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("folder", type=Path, help="a finished `motionsynth compare --out` folder")
     parser.add_argument("--model", default="improved", help="the model's name in that folder")
     args = parser.parse_args()
-    board = json.loads((args.folder / "scoreboard.json").read_text())
-    p = presets()[board["preset"]["name"]]
-    data_path = Path(board["data"]["source"])
-    prepared = load_prepared(data_path if (data_path / "manifest.json").is_file() else args.folder / "prepared")
-    synthesizer = Synthesizer.from_run(args.folder / board["runs"][args.model])
+    p, prepared, _, synthesizer, evaluator = compare_folder(args.folder, args.model)
     prior = synthesizer.config.model.prior
     test, train = prepared.select("test"), prepared.select("train")
-    evaluator = evaluator_of(prepared, train, test, "action", prior, p.classifier, cache_dir())
     real = prepared.windows[test, prior:]
     y = evaluator.labels(prepared.labels["action"][test])
     features, on_generated = evaluator.features(flat(generate_for_windows(synthesizer, prepared, test)))

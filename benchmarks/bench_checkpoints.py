@@ -17,19 +17,16 @@ keep the last three (`train.keep_checkpoints`).
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import numpy as np
 
-from motionsynth.data.prepare import load_prepared
-from motionsynth.data.synthetic.library import cache_dir
+from bench_cas_gap import compare_folder  # beside this file
 from motionsynth.evaluation.classify import Pool, Task, train_batched
-from motionsynth.evaluation.recogniser import evaluator_of, flat, recall_per_class
+from motionsynth.evaluation.recogniser import flat, recall_per_class
 from motionsynth.generation import Synthesizer
 from motionsynth.generation.synthesizer import generate_for_windows
 from motionsynth.training.checkpoint import checkpoints
-from motionsynth.workflows.compare import presets
 
 
 def main() -> None:
@@ -38,14 +35,9 @@ def main() -> None:
     parser.add_argument("--model", default="improved", help="the model's name in that folder")
     parser.add_argument("--from", dest="first", type=int, default=0, help="skip checkpoints before this iteration")
     args = parser.parse_args()
-    board = json.loads((args.folder / "scoreboard.json").read_text())
-    p = presets()[board["preset"]["name"]]
-    data_path = Path(board["data"]["source"])
-    prepared = load_prepared(data_path if (data_path / "manifest.json").is_file() else args.folder / "prepared")
-    run = args.folder / board["runs"][args.model]
-    prior = Synthesizer.from_run(run).config.model.prior
+    p, prepared, run, synthesizer, evaluator = compare_folder(args.folder, args.model)
+    prior = synthesizer.config.model.prior
     test, train = prepared.select("test"), prepared.select("train")
-    evaluator = evaluator_of(prepared, train, test, "action", prior, p.classifier, cache_dir())
     y_test = evaluator.labels(prepared.labels["action"][test])
     y_train = evaluator.labels(prepared.labels["action"][train])
     real = np.concatenate([flat(prepared.windows[test, prior:]), flat(prepared.windows[train, prior:])])
