@@ -20,6 +20,8 @@ from tests.helpers import recording
 
 SMALL = ["model.hidden=16", "model.latent=32", "model.noise=4", "model.critic_hidden=16", "model.classifier_hidden=8",
          "train.batch_size=8", "train.log_every=1", "train.checkpoint_every=2", "train.sample_every=4"]  # fmt: skip
+# one generator update per generator step (the preset makes two), for tests that read that update's terms
+ONE_UPDATE = ["train.n_generator=1"]
 
 
 @pytest.fixture(scope="module")
@@ -238,7 +240,7 @@ def test_critic_spread_scores_the_spread_of_each_labels_samples_within_their_own
 
 
 def test_twin_classifier_learns_generated_chunks_and_the_generator_ascends_its_loss(prepared):
-    config = Config.from_toml("improved", ["loss.twin=2.0", *SMALL])
+    config = Config.from_toml("improved", ["loss.twin=2.0", *SMALL, *ONE_UPDATE])
     trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
     twin, classifier = trainer.networks["twin"], trainer.networks["classifier"]
     cut, chunking = [], trainer._chunks
@@ -271,7 +273,7 @@ def test_twin_classifier_learns_generated_chunks_and_the_generator_ascends_its_l
 
 
 def test_classification_target_real_asks_each_chunk_for_the_real_windows_belief(prepared):
-    config = Config.from_toml("improved", ["loss.classification_target='real'", *SMALL])
+    config = Config.from_toml("improved", ["loss.classification_target='real'", *SMALL, *ONE_UPDATE])
     trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
     classifier, b, chunks = trainer.networks["classifier"], config.train.batch_size, config.train.rollout_chunks
     batches, real = [], trainer._real
@@ -650,7 +652,7 @@ def test_contact_term_counts_only_ground_sliding_beyond_the_real_windows_after_r
     replayed = prior + 1.0  # seeds from earlier rollouts: no real window to compare with
     assert float(contact(prior, future, replayed, as_frames(slid))) == 0.0
     assert "generator/contact" in trainer.generator_step(0, False)
-    both = Config.from_toml("improved", ["loss.contact=1.0", "loss.speed=1.0", *SMALL])
+    both = Config.from_toml("improved", ["loss.contact=1.0", "loss.speed=1.0", *SMALL, *ONE_UPDATE])
     trainer = _session(both, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
     calls, after = [], trainer._after_real_seeds
     trainer._after_real_seeds = lambda *a: calls.append(1) or after(*a)
