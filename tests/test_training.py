@@ -20,6 +20,7 @@ from motionsynth.training import losses
 from motionsynth.training.checkpoint import checkpoints, latest_checkpoint, load_checkpoint
 from motionsynth.training.config import Config
 from motionsynth.training.run import resume, train
+from motionsynth.training.sampler import ShardedSampler, class_weights
 from tests.helpers import SMALL, free_port, recording
 
 REPO = Path(__file__).resolve().parents[1]
@@ -107,6 +108,36 @@ def test_resumed_run_reaches_the_same_weights(prepared, tmp_path):
             assert torch.equal(value, b["trainer"]["networks"][name][key]), (name, key)
     steps = [json.loads(line)["iteration"] for line in (half / "stats.jsonl").read_text().splitlines()]
     assert steps == [1, 2, 3, 4, 5, 6]
+
+
+@pytest.mark.parametrize("power, shares", [(0.0, (0.7, 0.2, 0.1)), (0.5, (0.52, 0.28, 0.2)), (1.0, (1 / 3,) * 3)])
+def test_balance_draws_rarer_classes_more_often(power, shares):
+    classes = np.array(["knock"] * 7000 + ["lift"] * 2000 + ["walk"] * 1000)
+    sampler = ShardedSampler(len(classes), 100, seed=3, weights=class_weights(classes, power))
+    drawn = classes[torch.cat([sampler.next() for _ in range(200)]).numpy()]
+    measured = [np.mean(drawn == c) for c in ("knock", "lift", "walk")]
+    np.testing.assert_allclose(measured, shares, atol=0.02)
+    state = sampler.state_dict()
+    again = ShardedSampler(len(classes), 100, seed=3, weights=class_weights(classes, power))
+    again.load_state_dict(state)
+    assert torch.equal(again.next(), sampler.next())  # a resumed run draws the same batches
+
+
+def test_balanced_training_runs_and_resumes(prepared, tmp_path):
+    whole = train(smoke("train.iterations=4", "train.balance=1"), prepared, tmp_path / "a", progress=False)
+    half = train(smoke("train.iterations=2", "train.balance=1"), prepared, tmp_path / "b", progress=False)
+    resume(half, iterations=4, progress=False)
+    a, b = load_checkpoint(latest_checkpoint(whole)), load_checkpoint(latest_checkpoint(half))
+    for name, state in a["trainer"]["networks"].items():
+        for key, value in state.items():
+            assert torch.equal(value, b["trainer"]["networks"][name][key]), (name, key)
+    plain = load_checkpoint(
+        latest_checkpoint(train(smoke("train.iterations=4"), prepared, tmp_path / "c", progress=False))
+    )
+    generator = a["trainer"]["networks"]["generator"]
+    assert any(not torch.equal(v, plain["trainer"]["networks"]["generator"][k]) for k, v in generator.items())
+    with pytest.raises(ConfigError, match=r"train.balance must be in \[0, 1\]"):
+        smoke("train.balance=2")
 
 
 def test_generator_weight_average_is_kept_and_used_for_sampling(prepared, tmp_path):

@@ -1,7 +1,9 @@
-"""Batches of training pairs: sharded across ranks, reshuffled every epoch, resumable."""
+"""Batches of training pairs: sharded across ranks, reshuffled every epoch, resumable; optionally
+drawn so that rarer classes come up more often (``train.balance``)."""
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
 from motionsynth.core.errors import TrainingError
@@ -13,9 +15,25 @@ class ShardedSampler:
     Each epoch's permutation comes from ``seed + epoch`` and rank r takes every world-th
     element from position r (as torch's DistributedSampler does), so ranks see disjoint data.
     The state (epoch, cursor) goes into checkpoints: a resumed run draws the same batches.
+
+    With ``weights`` (one per example), an epoch is instead ``size`` draws with replacement in
+    proportion to them, from the same seed: what ``train.balance`` uses to show every class
+    about as often whatever its share of the data.
     """
 
-    def __init__(self, size: int, batch_size: int, *, seed: int = 0, rank: int = 0, world: int = 1) -> None:
+    def __init__(
+        self,
+        size: int,
+        batch_size: int,
+        *,
+        seed: int = 0,
+        rank: int = 0,
+        world: int = 1,
+        weights: torch.Tensor | None = None,
+    ) -> None:
+        if weights is not None and weights.shape != (size,):
+            raise TrainingError(f"the sampler has {size} examples but {tuple(weights.shape)} weights")
+        self.weights = weights
         shard = size // world
         if shard < batch_size:
             raise TrainingError(
@@ -28,7 +46,10 @@ class ShardedSampler:
 
     def _permutation(self) -> torch.Tensor:
         generator = torch.Generator().manual_seed(self.seed + self.epoch)
-        order = torch.randperm(self.size, generator=generator)
+        if self.weights is None:
+            order = torch.randperm(self.size, generator=generator)
+        else:
+            order = torch.multinomial(self.weights, self.size, replacement=True, generator=generator)
         return order[self.rank : (self.size // self.world) * self.world : self.world]
 
     def next(self) -> torch.Tensor:
@@ -46,3 +67,12 @@ class ShardedSampler:
     def load_state_dict(self, state: dict) -> None:
         self.epoch, self.cursor = int(state["epoch"]), int(state["cursor"])
         self._order = self._permutation()
+
+
+def class_weights(classes: np.ndarray, power: float) -> torch.Tensor | None:
+    """Per-example weights count(class) ** -power: 0 keeps the data's proportions (None), 1 draws
+    every class equally often, 0.5 in proportion to the square root of its count."""
+    if power == 0:
+        return None
+    _, inverse, counts = np.unique(classes, return_inverse=True, return_counts=True)
+    return torch.from_numpy(counts[inverse].astype(np.float64) ** -power)

@@ -21,7 +21,7 @@ from motionsynth.models.attention import SelfAttention1d
 from motionsynth.training import losses
 from motionsynth.training.config import Config
 from motionsynth.training.distributed import Context
-from motionsynth.training.sampler import ShardedSampler
+from motionsynth.training.sampler import ShardedSampler, class_weights
 from motionsynth.training.source import PairSource
 
 
@@ -56,9 +56,11 @@ class Trainer:
 
     def __init__(self, config: Config, source: PairSource, context: Context) -> None:
         self.config, self.source, self.context = config, source, context
+        classes = source.labels[config.data.control[0]][source.pairs[:, 0].cpu().numpy()]
         self.sampler = ShardedSampler(
-            len(source), config.train.batch_size, seed=config.train.seed, rank=context.rank, world=context.world
-        )
+            len(source), config.train.batch_size, seed=config.train.seed, rank=context.rank, world=context.world,
+            weights=class_weights(classes, config.train.balance),
+        )  # fmt: skip
         self.random = torch.Generator().manual_seed(config.train.seed * 1000 + 17 + context.rank)
         self.networks: dict[str, nn.Module] = {}
         self.optimisers: dict[str, torch.optim.Optimizer] = {}
