@@ -69,10 +69,8 @@ class ShardedSampler:
         self._order = self._permutation()
 
 
-def class_weights(classes: np.ndarray, power: float) -> torch.Tensor | None:
-    """Per-example weights count(class) ** -power: 0 keeps the data's proportions (None), 1 draws
-    every class equally often, 0.5 in proportion to the square root of its count."""
-    if power == 0:
-        return None
+def class_weights(classes: np.ndarray, power: float) -> torch.Tensor:
+    """Per-example weights count(class) ** -power: 0 keeps the data's proportions, 1 draws every
+    class equally often, 0.5 in proportion to the square root of its count."""
     _, inverse, counts = np.unique(classes, return_inverse=True, return_counts=True)
     return torch.from_numpy(counts[inverse].astype(np.float64) ** -power)

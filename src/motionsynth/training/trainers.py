@@ -56,10 +56,13 @@ class Trainer:
 
     def __init__(self, config: Config, source: PairSource, context: Context) -> None:
         self.config, self.source, self.context = config, source, context
-        classes = source.labels[config.data.control[0]][source.pairs[:, 0].cpu().numpy()]
+        weights = None  # train.balance = 0: every pair once per epoch, in the data's proportions
+        if config.train.balance > 0:
+            classes = source.labels[config.data.control[0]][source.pairs[:, 0].cpu().numpy()]
+            weights = class_weights(classes, config.train.balance)
         self.sampler = ShardedSampler(
             len(source), config.train.batch_size, seed=config.train.seed, rank=context.rank, world=context.world,
-            weights=class_weights(classes, config.train.balance),
+            weights=weights,
         )  # fmt: skip
         self.random = torch.Generator().manual_seed(config.train.seed * 1000 + 17 + context.rank)
         self.networks: dict[str, nn.Module] = {}
