@@ -154,6 +154,54 @@ def test_bound_first_keeps_the_bound_and_no_turn_gets_sharper_with_larger_output
     assert sharpest[True, 10.0] < 1.2 * sharpest[True, 0.5]  # before it, the low-pass caps the sharpness
 
 
+def test_prefix_corruption_hides_the_seed_from_the_encoder_in_training_only():
+    torch.manual_seed(0)
+    seed = torch.randn(512, 25, 45) * 0.3
+    options = {"prefix_dropout": 0.4, "prefix_noise": 0.1}
+    g = KinematicGenerator(ModelConfig(kind="kinematic", hidden=16, latent=16, noise=4, **options))
+    dropped = (g._corrupted(seed) == 0).all(dim=-1)  # frames of the mean pose (no noise)
+    g = KinematicGenerator(ModelConfig(kind="kinematic", hidden=16, latent=16, noise=4, prefix_dropout=0.4))
+    assert abs(float((g._corrupted(seed) == 0).all(dim=-1).float().mean()) - 0.4) < 0.02
+    assert not dropped.any()  # with noise added the dropped frames are not exact zeros
+    g = KinematicGenerator(ModelConfig(kind="kinematic", hidden=16, latent=16, noise=4, prefix_noise=0.1))
+    assert abs(float((g._corrupted(seed) - seed).std()) - 0.1) < 0.002
+    # the kinematics read the clean seed: bones exact, and the first frame continues it
+    small = seed[:4]
+    _, clean = _continued(small, 5, 0.5)
+    g, corrupted = _continued(small, 5, 0.5, **options)  # built the same way: the same weights
+    assert g.training
+    reference = bone_lengths(small.view(4, 25, 15, 3).double().numpy(), BML15.bones).mean(axis=1)
+    assert np.abs(bone_lengths(corrupted.double().numpy(), BML15.bones) / reference[:, None] - 1).max() < 1e-4
+    assert not torch.allclose(clean, corrupted)  # the encoder saw another seed
+    g.eval()  # sampling sees the seed as it is
+    with torch.no_grad():
+        torch.manual_seed(1)
+        noise = torch.randn(4, 4)
+        a = g(small, torch.eye(4), noise)
+        b = g(small, torch.eye(4), noise)
+        g.config = ModelConfig(kind="kinematic", hidden=16, latent=16, noise=4)
+        assert torch.equal(a, b) and torch.equal(a, g(small, torch.eye(4), noise))
+    for bad in ("model.prefix_dropout=1", "model.prefix_noise=-0.1"):
+        with pytest.raises(ConfigError, match=bad.split("=")[0]):
+            Config.from_toml("improved", [bad])
+
+
+def test_prefix_corrupted_training_resumes_to_the_same_weights(prepared, tmp_path):
+    settings = ["model.prefix_dropout=0.5", "model.prefix_noise=0.1", *SMALL, *ONE_UPDATE]
+    whole = train(Config.from_toml("improved", ["train.iterations=4", *settings]), prepared, tmp_path / "a",
+                  progress=False)  # fmt: skip
+    half = train(Config.from_toml("improved", ["train.iterations=2", *settings]), prepared, tmp_path / "b",
+                 progress=False)  # fmt: skip
+    resume(half, iterations=4, progress=False)
+    a, b = load_checkpoint(latest_checkpoint(whole)), load_checkpoint(latest_checkpoint(half))
+    for key, value in a["trainer"]["networks"]["generator"].items():
+        assert torch.equal(value, b["trainer"]["networks"]["generator"][key]), key
+    plain = train(Config.from_toml("improved", ["train.iterations=4", *SMALL, *ONE_UPDATE]), prepared, tmp_path / "c",
+                  progress=False)  # fmt: skip
+    other = load_checkpoint(latest_checkpoint(plain))["trainer"]["networks"]["generator"]
+    assert any(not torch.equal(v, other[k]) for k, v in a["trainer"]["networks"]["generator"].items())
+
+
 def test_sequence_critic_scores_any_length_per_sample():
     critic = SequenceCritic(ModelConfig(critic_hidden=8))
     control = torch.eye(4)[[0, 1, 2]]

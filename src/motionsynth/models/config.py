@@ -20,6 +20,8 @@ KINEMATIC_ONLY = (
     "step_bound",
     "bound_first",
     "seam_ramp",
+    "prefix_noise",
+    "prefix_dropout",
 )
 
 
@@ -64,6 +66,8 @@ class ModelConfig:
     step_bound: float = 0.0  # kinematic generator: soft bound (tanh) of each bone-direction output; 0 = unbounded
     bound_first: bool = False  # kinematic generator: apply step_bound before the low-pass instead of after it
     seam_ramp: int = 0  # kinematic generator: frames over which a seam-exact first frame's shift fades; 0 = off
+    prefix_noise: float = 0.0  # kinematic generator, in training: noise (normalised units) on the seed the encoder sees
+    prefix_dropout: float = 0.0  # kinematic generator, in training: chance that a seed frame the encoder sees is zeros
 
     @property
     def noise_inputs(self) -> int:
@@ -120,6 +124,10 @@ class ModelConfig:
             raise ConfigError(
                 f"model.seam_ramp must be between 0 (off) and model.future ({self.future}), got {self.seam_ramp}"
             )
+        if not 0.0 <= self.prefix_noise <= 10.0:
+            raise ConfigError(f"model.prefix_noise must be between 0 (off) and 10, got {self.prefix_noise}")
+        if not 0.0 <= self.prefix_dropout < 1.0:
+            raise ConfigError(f"model.prefix_dropout must be in [0, 1), got {self.prefix_dropout}")
         if self.noise < 0:
             raise ConfigError(f"model.noise must not be negative, got {self.noise}")
         if self.prior < 4:

@@ -67,7 +67,10 @@ class KinematicGenerator(AttentionGenerator):
     of the root, times the mean bone length), so the fine, frame-to-frame texture of recorded
     markers can be learned without the smooth motion jittering. Positions follow by forward
     kinematics with each sample's mean bone lengths over its seed, so every generated bone
-    keeps its seed length exactly.
+    keeps its seed length exactly. ``prefix_noise`` and ``prefix_dropout`` corrupt, in training
+    only, what the encoder sees of the seed (frames replaced by the mean pose; Gaussian noise):
+    the pose the output is built from, and the bone lengths, stay the
+    seed's own, so the motion still starts exactly where the seed ends.
     ``set_normaliser`` must be called before training (the trainer does it).
     """
 
@@ -147,7 +150,7 @@ class KinematicGenerator(AttentionGenerator):
 
     def forward(self, prior: torch.Tensor, control: torch.Tensor, noise: torch.Tensor | None = None) -> torch.Tensor:
         c = self.config
-        code = self.encode(prior, control)
+        code = self.encode(self._corrupted(prior) if self.training else prior, control)
         noise = self.noise_input(prior, noise)
         if c.noise:
             code = torch.cat([code, noise[:, : c.noise]], dim=-1)
@@ -185,6 +188,21 @@ class KinematicGenerator(AttentionGenerator):
             steps = steps - self.ramp.view(1, -1, 1, 1) * (steps[:, :1] - turn[:, None])
             root_steps = root_steps - self.ramp.view(1, -1, 1) * (root_steps[:, :1] - root_velocity[:, None])
         return self._positions(origin + root_steps, last[:, None] + steps, lengths).to(prior.dtype)
+
+    def _corrupted(self, prior: torch.Tensor) -> torch.Tensor:
+        """The encoder's view of a (B, P, C) seed in training: each frame is replaced by zeros
+        (the data's mean pose) with probability ``prefix_dropout``, as MoGlow drops its past
+        poses, then Gaussian noise of ``prefix_noise`` standard deviations is added. Drawn on the
+        CPU from torch's global generator, which a checkpoint stores, so a resumed run draws the
+        same."""
+        c = self.config
+        view = prior
+        if c.prefix_dropout:
+            kept = torch.rand(prior.shape[:2]) >= c.prefix_dropout
+            view = view * kept.to(prior.device, prior.dtype)[..., None]
+        if c.prefix_noise:
+            view = view + c.prefix_noise * torch.randn(prior.shape).to(prior.device, prior.dtype)
+        return view
 
     def _low_pass(self, raw: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
         """(B, D, F) outputs through the Gaussian of each sample's labels (``smoothing_by``): the
