@@ -346,6 +346,38 @@ def test_classification_target_real_asks_each_chunk_for_the_real_windows_belief(
         Config.from_toml("improved", ["loss.classification_target='soft'"])
 
 
+def test_classification_over_the_rollout_judges_each_rollouts_mean_chunk_logits(prepared):
+    config = Config.from_toml("improved", ["loss.classification_over='rollout'", *SMALL, *ONE_UPDATE])
+    trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    b, chunks = config.train.batch_size, config.train.rollout_chunks
+    batches, real = [], trainer._real
+    trainer._real = lambda: batches.append(real()) or batches[-1]
+    outputs, classifier = [], trainer.networks["classifier"]
+    with torch.no_grad():  # chunks that differ (a generator far from holding the seed pose), a confident classifier
+        trainer.networks["generator"].decoder_out[-1].weight.normal_(0, 0.5)
+        for p in classifier.parameters():
+            p.mul_(4.0)
+    classifier.register_forward_hook(lambda module, args, out: outputs.append(out.detach()))
+    totals = trainer.generator_step(0, False)
+    (_, _, control), (logits,) = batches[0], outputs
+    assert logits.shape == (b * chunks, control.shape[1])  # the classifier still reads 25-frame chunks
+    labels = control.argmax(dim=1)
+    expected = torch.nn.functional.cross_entropy(logits.view(b, chunks, -1).mean(dim=1), labels)
+    assert totals["generator/classification"] == pytest.approx(float(expected), rel=1e-5)
+    # one confident chunk of the label and three still (uniform) ones: a recognisable rollout, cheaper as a whole
+    rollout = torch.tensor([[5.0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]])
+    label = torch.zeros(4, dtype=torch.long)
+    whole = torch.nn.functional.cross_entropy(trainer._scoped(rollout), label[:1])
+    assert float(whole) == pytest.approx(
+        float(torch.nn.functional.cross_entropy(rollout.mean(0, keepdim=True), label[:1]))
+    )
+    assert float(whole) < 0.9 < float(torch.nn.functional.cross_entropy(rollout, label))  # 0.88 against 1.04
+    with pytest.raises(ConfigError, match="loss.classification_over = 'rollout' applies to train.algorithm"):
+        Config.from_toml("paper", ["loss.classification_over='rollout'"])
+    with pytest.raises(ConfigError, match="loss.classification_over must be 'chunk' or 'rollout', got 'clip'"):
+        Config.from_toml("improved", ["loss.classification_over='clip'"])
+
+
 def test_options_of_a_network_the_run_does_not_build_are_refused_not_ignored():
     # the sequence critic exists only for train.algorithm 'rollout': the paper's trainer has its own critic
     with pytest.raises(ConfigError, match="model.critic_projection applies to the sequence critic"):

@@ -41,6 +41,7 @@ class LossConfig:
     diversity_bound: float = 0.5  # the most the diversity term asks for: output / noise distance ratio
     twin: float = 0.0  # rollout trainer: TAC-GAN's twin classifier, learnt on generated chunks; the generator gains -twin x its CE
     classification_target: str = "label"  # rollout trainer: "label" or "real" (the belief on the real chunk)
+    classification_over: str = "chunk"  # rollout trainer: Eq. 11 per "chunk", or on the "rollout"'s mean chunk logits
 
     def __post_init__(self) -> None:
         if self.skeleton_form not in ("length", "relative", "vector"):
@@ -54,6 +55,10 @@ class LossConfig:
         if self.classification_target not in ("label", "real"):
             raise ConfigError(
                 f"loss.classification_target must be 'label' or 'real', got {self.classification_target!r}"
+            )
+        if self.classification_over not in ("chunk", "rollout"):
+            raise ConfigError(
+                f"loss.classification_over must be 'chunk' or 'rollout', got {self.classification_over!r}"
             )
         for name in ("gradient_penalty", "skeleton", "blend", "classification", "speed", "contact", "diversity",
                      "diversity_bound", "twin"):  # fmt: skip
@@ -190,6 +195,12 @@ class Config:
                 f"loss.classification_target = {self.loss.classification_target!r} applies to train.algorithm "
                 f"'rollout' only (its targets are the real windows of its rollouts), not model.kind {m.kind!r} "
                 f"with train.algorithm {t.algorithm!r}"
+            )
+        if self.loss.classification_over != "chunk" and not self.rollout_training:
+            raise ConfigError(
+                f"loss.classification_over = {self.loss.classification_over!r} applies to train.algorithm "
+                f"'rollout' only (the chunks of its rollouts), not model.kind {m.kind!r} with train.algorithm "
+                f"{t.algorithm!r}"
             )
         if self.loss.diversity and not m.noise:
             raise ConfigError("loss.diversity needs the generator's noise input (model.noise > 0): it asks "

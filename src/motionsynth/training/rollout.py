@@ -247,6 +247,15 @@ class RolloutTrainer(AdversarialTrainer):
             believed = losses.beliefs(classifier(real_chunks), self.fields)
         return torch.where(fresh[:, None], believed, labels)
 
+    def _scoped(self, per_chunk: torch.Tensor) -> torch.Tensor:
+        """(B x chunks, Y) values of a rollout's chunks, as the classification term reads them:
+        unchanged, or (``loss.classification_over = "rollout"``) averaged over each rollout's
+        chunks, so that one rollout is judged as a whole and a still chunk of a throw costs
+        nothing while the rollout as a whole is recognisably a throw."""
+        if self.config.loss.classification_over == "chunk":
+            return per_chunk
+        return per_chunk.view(-1, self.config.train.rollout_chunks, per_chunk.shape[-1]).mean(dim=1)
+
     def classifier_step(self, iteration: int, norms: bool) -> dict:
         _, future, control = self._real()
         chunks, labels = self._chunks(future, control)
@@ -273,10 +282,12 @@ class RolloutTrainer(AdversarialTrainer):
                 unramped = generator.unramped_first or ()
                 chunks, labels = self._chunks(fake, control)
                 if w.classification_target == "real":
-                    target = self._real_beliefs(classifier, prior, future, seeds, control)
-                    classification = losses.soft_classification_loss(classifier(chunks), target, self.fields)
+                    target = self._scoped(self._real_beliefs(classifier, prior, future, seeds, control))
+                    logits = self._scoped(classifier(chunks))
+                    classification = losses.soft_classification_loss(logits, target, self.fields)
                 else:
-                    classification = losses.classification_loss(classifier(chunks), labels, self.fields)
+                    logits = self._scoped(classifier(chunks))
+                    classification = losses.classification_loss(logits, self._scoped(labels), self.fields)
                 terms = {
                     "adversarial": losses.generator_adversarial_loss(critic(torch.cat([seeds, fake], 1), control)),
                     "blend": self._blend(seeds, fake, unramped),
