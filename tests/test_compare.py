@@ -135,6 +135,35 @@ def test_a_variant_is_one_more_model_of_the_same_run(board, tmp_path):
         assert not (tmp_path / "bad").exists()
 
 
+def test_seeds_train_every_model_once_per_seed_and_sum_them_up(board, tmp_path):
+    out, _, _ = board
+    again = compare(tmp_path / "seeds", preset="smoke", data=out / "prepared", models=["improved"], seeds=[0, 3],
+                    progress=False)  # fmt: skip
+    names = ["improved-seed0", "improved-seed3"]
+    assert list(again["models"]) == names
+    trained = [json.loads((tmp_path / "seeds" / again["runs"][n] / "config.json").read_text()) for n in names]
+    assert [c["train"]["seed"] for c in trained] == [0, 3]
+    summary = again["seeds"]["models"]["improved"]
+    assert again["seeds"]["seeds"] == [0, 3] and summary["runs"] == names
+    cas = [again["models"][n]["classification_accuracy_score"]["score"] for n in names]
+    assert summary["cas"]["values"] == cas and summary["cas"]["mean"] == pytest.approx(sum(cas) / 2)
+    assert summary["cas"]["min"] == min(cas) and summary["cas"]["max"] == max(cas)
+    fid = [again["models"][n]["short_horizon"]["fid_over_floor"] for n in names]
+    assert summary["fid_over_floor"]["mean"] == pytest.approx(sum(fid) / 2)
+    markdown = (tmp_path / "seeds" / "scoreboard.md").read_text()
+    for name, missed in zip(names, summary["goals_missed"]["per_run"]):  # the ✗ of that run's rows
+        marks = sum(line.count("✗") for line in markdown.splitlines() if line.startswith(f"| {name} |"))
+        assert len(missed) == marks > 0
+    assert "## Over training seeds 0, 3" in markdown
+    for bad, words in ((["--seeds", "0,0"], "distinct"), (["--seeds", "a"], "whole numbers"),
+                       (["--seeds", "0,1", "--set", "improved:train.seed=2"], "drop --set improved:train.seed")):  # fmt: skip
+        result = in_process(
+            "compare", "--preset", "smoke", "--out", str(tmp_path / "bad"), "--models", "improved", *bad
+        )
+        assert result.returncode == 2 and words in result.stderr and "Traceback" not in result.stderr, result.stderr
+        assert not (tmp_path / "bad").exists()
+
+
 def test_short_clips_with_a_window_and_seed_of_their_own(tmp_path):
     """1-2 s clips at 30 fps, 5 made-up actions; `--window 40 --seed-frames 10 --pad hold`: each
     clip shorter than the window is held still to fill one, and every model is fitted to a

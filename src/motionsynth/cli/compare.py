@@ -42,7 +42,22 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="one more model in the same run: a copy of the preset's MODEL named NAME, changed with --set NAME:KEY=VALUE "
         "(e.g. --variant improved-seed1=improved --set improved-seed1:train.seed=1; repeatable)",
     )  # fmt: skip
+    parser.add_argument(
+        "--seeds", type=_seeds, metavar="S,S,...",
+        help="train every model once per training seed (runs MODEL-seedS) and add each model's mean and range over "
+        "them to the scoreboard, e.g. --seeds 0,1,2,3,4: one run says little where runs of one setting differ",
+    )  # fmt: skip
     parser.set_defaults(handler=run_compare)
+
+
+def _seeds(text: str) -> list[int]:
+    try:
+        seeds = [int(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated whole numbers, got {text!r}") from None
+    if not seeds:
+        raise argparse.ArgumentTypeError(f"expected comma-separated whole numbers, got {text!r}")
+    return seeds
 
 
 def run_compare(args: argparse.Namespace) -> int:
@@ -51,6 +66,6 @@ def run_compare(args: argparse.Namespace) -> int:
     check_parent(args.out)
     models = [m.strip() for m in args.models.split(",") if m.strip()] if args.models else None
     compare(args.out, preset=args.preset, data=args.data, models=models, overrides=args.set, variants=args.variant,
-            pattern=args.pattern,
+            pattern=args.pattern, seeds=args.seeds,
             read_options=reading_options(args), **window_options(args))  # fmt: skip
     return 0

@@ -5,7 +5,8 @@ measured on the same held-out subjects with one recognition evaluator trained on
 data. Stages, each resumable (a finished stage is read back, not redone):
 
 1. data: the built-in synthetic library or ``--data``, prepared with whole subjects held out;
-2. models: one run per model under ``DIR/models/<name>/`` (``done.json`` when finished);
+2. models: one run per model (per model and training seed with ``seeds``) under
+   ``DIR/models/<name>/`` (``done.json`` when finished);
 3. evaluator: the recognition CNN (evaluation/recogniser.py), cached by data hash;
 4. scores: per model ``DIR/models/<name>/scores.json`` (short-horizon set statistics and 30 s
    rollout measures, per action);
@@ -122,6 +123,7 @@ def compare(
     window: int | None = None,
     seed_frames: int | None = None,
     pad: str = "none",
+    seeds: list[int] | None = None,
     progress: bool = True,
 ) -> dict:
     """Train, measure and rank the preset's models; returns scoreboard.json's content.
@@ -130,7 +132,9 @@ def compare(
     prepare``); ``seed_frames`` (default 25): the models' seed and chunk length. ``variants``:
     ``NAME=MODEL`` items, each one more model trained and measured in the same run, a copy of
     the preset's MODEL that ``overrides`` (``NAME:key=value``) can change (another setting or
-    another training seed, side by side with the original).
+    another training seed, side by side with the original). ``seeds``: train every chosen model
+    once per training seed instead (runs ``MODEL-seedS``), and add each model's mean and range
+    over the seeds, and the goals each run misses, to the scoreboard (``seeds``).
 
     Example (the smoke preset: tiny models, a minute on a CPU; "quick" is the real scoreboard):
         >>> import tempfile, motionsynth
@@ -147,6 +151,7 @@ def compare(
     if unknown:
         raise ConfigError(f"unknown model {unknown[0]!r} for preset {preset}; valid: {', '.join(p.models)}")
     extra = _model_overrides(overrides, p)
+    p, chosen, extra, groups = _with_seeds(p, chosen, extra, seeds)
     if data is not None and not Path(data).exists():
         raise DataError(f"--data {data} does not exist (expected a prepared folder, a motion library folder or file)")
     options = _prepare_options(p, data, window_modes, window, pad)
@@ -164,6 +169,8 @@ def compare(
     settings = {"preset": preset, "source": source, "overrides": sorted(overrides)}
     if variants:
         settings["variants"] = sorted(variants)
+    if seeds:
+        settings["seeds"] = list(seeds)
     if pattern or read_options:
         settings.update(pattern=pattern, read_options=dict(read_options or {}))
     framing_given = {"window_modes": list(window_modes), "window": window, "seed_frames": seed_frames,
@@ -205,7 +212,12 @@ def compare(
         "models": scores,
         "runs": {name: str(Path(run).relative_to(out)) for name, run in runs.items()},
     }  # fmt: skip
-    board["pictures"] = _pictures(stages, runs, prepared, test)
+    if groups:
+        from motionsynth.workflows.scoreboard_report import over_seeds
+
+        board["seeds"] = {"seeds": list(seeds), "models": over_seeds(scores, groups)}
+    shown = {names[0]: runs[names[0]] for names in groups.values()} if groups else runs  # a model's first seed
+    board["pictures"] = _pictures(stages, shown, prepared, test)
     write_bytes_atomic(out / "scoreboard.json", json.dumps(board, indent=1).encode())
     from motionsynth.workflows.scoreboard_report import write_markdown
 
@@ -229,6 +241,27 @@ def _with_variants(p: ComparePreset, items) -> tuple[ComparePreset, list[str]]:
         models[name] = p.models[base]
         added.append(name)
     return replace(p, models=models), added
+
+
+def _with_seeds(p: ComparePreset, chosen: list[str], extra: dict[str, list[str]], seeds):
+    """``seeds`` (--seeds): each chosen model becomes one run per training seed, ``MODEL-seedS``
+    with the model's own settings and ``train.seed=S``; returns the preset, the runs, their
+    settings and, per model, its runs ({} without seeds)."""
+    if not seeds:
+        return p, chosen, extra, {}
+    if len(set(seeds)) != len(seeds) or any(not isinstance(s, int) or s < 0 for s in seeds):
+        raise ConfigError(f"--seeds expects distinct training seeds, whole numbers from 0, got {list(seeds)}")
+    models, settings, groups = dict(p.models), dict(extra), {}
+    for m in chosen:
+        if any(item.split("=")[0].strip() == "train.seed" for item in extra.get(m, [])):
+            raise ConfigError(f"--seeds sets every run's train.seed; drop --set {m}:train.seed")
+        groups[m] = [f"{m}-seed{s}" for s in seeds]
+        for name, s in zip(groups[m], seeds):
+            if name in models:
+                raise ConfigError(f"--seeds: a model named {name!r} is already compared")
+            models[name] = p.models[m]
+            settings[name] = [*extra.get(m, []), f"train.seed={s}"]
+    return replace(p, models=models), [n for m in chosen for n in groups[m]], settings, groups
 
 
 def _model_overrides(items, p: ComparePreset) -> dict[str, list[str]]:

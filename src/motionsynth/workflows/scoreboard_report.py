@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from motionsynth.core.atomic import write_bytes_atomic
 
 # (key, label, target test or None); a target returns True when the value meets it
@@ -28,6 +30,75 @@ ROLLOUT_COLUMNS = (
 )
 
 
+def _set_values(scores: dict) -> dict:
+    """The short-horizon columns' values of one model's scores."""
+    s = scores["short_horizon"]
+    return {
+        "fid_over_floor": s["fid_over_floor"],
+        "cas": scores["classification_accuracy_score"]["score"],
+        "diversity_over_real": s["diversity_over_real"],
+        "multimodality_over_real": s["multimodality_over_real"],
+        "recognition_accuracy": s["recognition_accuracy"],
+    }
+
+
+def goals_missed(scores: dict) -> list[str]:
+    """The model-quality targets one model's scores miss, as their column labels ("CAS",
+    "lift: skating / real")."""
+    values = _set_values(scores)
+    missed = [label for k, label, test in SET_COLUMNS if test is not None and not test(values[k])]
+    for action, r in scores["rollouts"].items():
+        missed += [
+            f"{action}: {label}"
+            for k, label, test, _ in ROLLOUT_COLUMNS
+            if test and r[k] is not None and not test(r[k])
+        ]
+    return missed
+
+
+def over_seeds(models: dict, groups: dict[str, list[str]]) -> dict:
+    """Per model trained once per seed (``groups``: model -> the names of its runs, one per
+    seed), the mean, least and largest value over the seeds of each short-horizon measure and
+    of CAS per action, and the goals each seed's run misses."""
+
+    def spread(values: list[float]) -> dict:
+        return {"mean": float(np.mean(values)), "min": float(min(values)), "max": float(max(values)),
+                "values": [float(v) for v in values]}  # fmt: skip
+
+    out = {}
+    for model, names in groups.items():
+        runs = [models[n] for n in names]
+        values = [_set_values(r) for r in runs]
+        summary = {k: spread([v[k] for v in values]) for k, _, _ in SET_COLUMNS}
+        actions = runs[0]["classification_accuracy_score"]["per_action"]
+        summary["cas_per_action"] = {
+            a: spread([r["classification_accuracy_score"]["per_action"][a] for r in runs]) for a in actions
+        }
+        missed = [goals_missed(r) for r in runs]
+        summary["goals_missed"] = {"per_run": missed, "counts": [len(m) for m in missed],
+                                   "total": sum(len(m) for m in missed)}  # fmt: skip
+        out[model] = {"runs": names, **summary}
+    return out
+
+
+def _seed_lines(board: dict) -> list[str]:
+    """The table of ``board["seeds"]``: each model's measures over its training seeds."""
+    seeds = board["seeds"]
+    actions = list(next(iter(seeds["models"].values()))["cas_per_action"])
+    lines = [f"## Over training seeds {', '.join(str(s) for s in seeds['seeds'])}: mean (least - largest)", "",
+             "One run per model and seed, all measured as above (the rows of each run are in the tables above and "
+             "below; the pictures show each model's first seed).", "",
+             "| model | " + " | ".join(label for _, label, _ in SET_COLUMNS) + " | CAS per action ("
+             + " / ".join(actions) + ") | goals missed per seed (total) |", "|" + "---|" * (3 + len(SET_COLUMNS))]  # fmt: skip
+    for model, s in seeds["models"].items():
+        cells = [f"{s[k]['mean']:.2f} ({s[k]['min']:.2f} - {s[k]['max']:.2f})" for k, _, _ in SET_COLUMNS]
+        per_action = " / ".join(f"{s['cas_per_action'][a]['mean']:.2f}" for a in actions)
+        missed = s["goals_missed"]
+        counts = ", ".join(str(c) for c in missed["counts"])
+        lines.append(f"| {model} | " + " | ".join(cells) + f" | {per_action} | {counts} ({missed['total']}) |")
+    return [*lines, ""]
+
+
 def _mark(test, value) -> str:
     if test is None or value is None:
         return ""
@@ -40,13 +111,7 @@ def _number(value) -> str:
 
 def _set_row(name: str, scores: dict) -> list[str]:
     s = scores["short_horizon"]
-    values = {
-        "fid_over_floor": s["fid_over_floor"],
-        "cas": scores["classification_accuracy_score"]["score"],
-        "diversity_over_real": s["diversity_over_real"],
-        "multimodality_over_real": s["multimodality_over_real"],
-        "recognition_accuracy": s["recognition_accuracy"],
-    }
+    values = _set_values(scores)
     cells = [f"{values[k]:.2f}{_mark(test, values[k])}" for k, _, test in SET_COLUMNS]
     fid = f"{s['fid']['mean']:.2f} ± {s['fid']['ci95']:.2f} (floor {s['fid_floor']['mean']:.2f})"
     return [name, f"{scores['iterations']} it / {scores['training_seconds']:.0f} s", fid, *cells]
@@ -88,6 +153,8 @@ def write_markdown(path: Path, board: dict) -> Path:
             for a in actions
         ]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    if board.get("seeds"):
+        lines += ["", *_seed_lines(board)]
     seconds = board["preset"]["rollout_seconds"]
     lines += ["", f"## {seconds:g} s rollouts ({board['preset']['rollout_samples']} per action, held-out seeds)", ""]
     for action in actions:
