@@ -54,7 +54,7 @@ def _seeds(text: str) -> list[int]:
     try:
         seeds = [int(part) for part in text.split(",") if part.strip()]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated whole numbers, got {text!r}") from None
+        seeds = []
     if not seeds:
         raise argparse.ArgumentTypeError(f"expected comma-separated whole numbers, got {text!r}")
     return seeds

@@ -282,12 +282,11 @@ class RolloutTrainer(AdversarialTrainer):
                 unramped = generator.unramped_first or ()
                 chunks, labels = self._chunks(fake, control)
                 if w.classification_target == "real":
-                    target = self._scoped(self._real_beliefs(classifier, prior, future, seeds, control))
-                    logits = self._scoped(classifier(chunks))
-                    classification = losses.soft_classification_loss(logits, target, self.fields)
+                    target = self._real_beliefs(classifier, prior, future, seeds, control)
+                    judged = losses.soft_classification_loss
                 else:
-                    logits = self._scoped(classifier(chunks))
-                    classification = losses.classification_loss(logits, self._scoped(labels), self.fields)
+                    target, judged = labels, losses.classification_loss
+                classification = judged(self._scoped(classifier(chunks)), self._scoped(target), self.fields)
                 terms = {
                     "adversarial": losses.generator_adversarial_loss(critic(torch.cat([seeds, fake], 1), control)),
                     "blend": self._blend(seeds, fake, unramped),
