@@ -10,6 +10,8 @@ For one model of the folder, with the scoreboard's own evaluator (cached) and cl
   continuations of two seeds of the same action (does the generator use its noise?);
 - the spread of mean joint speed of the generated and the real continuations, per action, and
   how far a continuation's speed follows its seed's;
+- per action: how far the wrists reach over a continuation (the diagonal of the box either
+  wrist's path fills, the larger), generated against real, and how far the trunk leans;
 - per action and affect: the CAS classifier's recall on held-out real clips, and the mean
   joint speed of the generated and the real continuations (does the motion follow its affect?).
 
@@ -134,7 +136,35 @@ def main() -> None:
         f"correlation of a real continuation's speed with its seed's {np.corrcoef(r[arms], seed_speed[arms])[0, 1]:.2f}, "
         f"with the generated continuation's {np.corrcoef(r[arms], g[arms])[0, 1]:.2f} (arm actions)"
     )
+    reach(prepared, train, generated, classes, q)
     by_affect(prepared, test, train, predicted, y, classes, g, r)
+
+
+def reach(prepared, train, generated, classes, q) -> None:
+    """Per action, percentiles ``q`` of each continuation's wrist extent (the diagonal of the box
+    each wrist's path fills, the larger of the two, metres) and of its trunk's largest lean from vertical
+    (pelvis to neck, degrees), generated | real continuations of the training windows."""
+    names = prepared.skeleton.joint_names
+    wrists = [names.index(n) for n in ("left_wrist", "right_wrist")]
+    pelvis, neck = names.index("pelvis"), names.index("neck")
+    real = prepared.windows[train, -generated.shape[1] :].reshape(generated.shape)
+    actions = prepared.labels["action"][train]
+
+    def measures(clips):
+        paths = clips[:, :, wrists]
+        extent = np.linalg.norm(paths.max(axis=1) - paths.min(axis=1), axis=-1).max(axis=1)
+        trunk = clips[:, :, neck] - clips[:, :, pelvis]
+        lean = np.degrees(np.arccos(np.clip(trunk[..., 2] / np.linalg.norm(trunk, axis=-1), -1, 1))).max(axis=1)
+        return extent, lean
+
+    (g_extent, g_lean), (r_extent, r_lean) = measures(generated), measures(real)
+    print(f"wrist extent, m | trunk lean, degrees; percentiles {q}, generated (real) continuations:")
+    for a in classes:
+        m = actions == a
+        extents = f"{np.round(np.percentile(g_extent[m], q), 2)} ({np.round(np.percentile(r_extent[m], q), 2)})"
+        print(
+            f"  {a}: {extents} | {np.round(np.percentile(g_lean[m], q), 0)} ({np.round(np.percentile(r_lean[m], q), 0)})"
+        )
 
 
 def by_affect(prepared, test, train, predicted, y, classes, generated_speed, real_speed) -> None:

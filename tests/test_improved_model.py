@@ -10,6 +10,7 @@ from motionsynth.data.prepare import PrepareOptions, load_prepared, prepare, sav
 from motionsynth.generation import Synthesizer
 from motionsynth.models import KinematicGenerator, ModelConfig, SequenceCritic, rollout
 from motionsynth.models.kinematic import tree_order
+from motionsynth.models.posterior import PosteriorEncoder, kl_to_standard_normal
 from motionsynth.training import losses
 from motionsynth.training.checkpoint import latest_checkpoint, load_checkpoint
 from motionsynth.training.config import Config
@@ -769,3 +770,58 @@ def test_diversity_term_pays_for_ignored_noise_and_pairs_the_generator_batch(pre
         Config.from_toml("improved", ["loss.diversity=1.0", "model.noise=0"])
     with pytest.raises(ConfigError, match="loss.diversity_bound must not be negative"):
         Config.from_toml("improved", ["loss.diversity_bound=-1.0"])
+
+
+def test_posterior_encoder_gives_each_chunk_a_gaussian_and_its_kl_is_that_of_the_formula():
+    config = ModelConfig(kind="kinematic", channels=45, control=4, hidden=16, noise=4)
+    encoder = PosteriorEncoder(config, chunks=3)
+    window, control = torch.randn(5, config.prior + 3 * config.future, 45), torch.eye(4)[[0, 1, 2, 3, 0]]
+    mean, log_variance = encoder(window, control)
+    assert mean.shape == log_variance.shape == (5, 3, 4)
+    changed = window.clone()
+    changed[:, config.prior + 2 * config.future + 12] += 1.0  # a frame in the middle of the last chunk
+    later, _ = encoder(changed, control)
+    moved = (later - mean).detach().abs().mean(dim=(0, 2))  # the layer norm spreads a little to every chunk
+    assert float(moved[2]) > 5 * float(moved[:2].max())  # its own chunk's the most
+    m, v = torch.tensor([[0.0, 1.0]]), torch.tensor([[0.0, 0.5]])
+    expected = 0.5 * (1.0 + 0.5**0 * torch.tensor(0.5).exp() - 1.0 - 0.5)  # the second dimension; the first is 0
+    assert float(kl_to_standard_normal(m, v)) == pytest.approx(float(expected))
+    assert float(kl_to_standard_normal(torch.zeros(1, 4), torch.zeros(1, 4))) == 0.0
+    with pytest.raises(ValueError, match="needs model.noise > 0"):
+        PosteriorEncoder(ModelConfig(kind="kinematic", channels=45, control=4, noise=0), chunks=3)
+
+
+def test_reconstruction_term_rebuilds_real_windows_from_the_posteriors_noise_after_real_seeds(prepared):
+    options = ["loss.reconstruction=2.0", "loss.reconstruction_share=1.0", *SMALL, *ONE_UPDATE]
+    trainer = _session(Config.from_toml("improved", options), prepared, Context(0, 1, torch.device("cpu"))).trainer
+    n, posterior = trainer.config.model.noise, trainer.networks["posterior"]
+    with torch.no_grad():  # a posterior whose noise cannot be mistaken for the standard normal's: 50, spread e^-4
+        posterior.out.weight.zero_()
+        posterior.out.bias.copy_(torch.cat([torch.full((n,), 50.0), torch.full((n,), -8.0)]))
+    before = [p.detach().clone() for p in posterior.parameters()]
+    prior, future, control = trainer._real()
+    replayed = torch.arange(len(prior)) < 3  # three seeds replayed, the rest real
+    trainer._real = lambda: (prior, future, control)
+    trainer._seeds = lambda p, c: (torch.where(replayed[:, None, None], p.flip(0) + 0.5, p), c)
+    seen, rollout = [], trainer._rollout
+    trainer._rollout = lambda rolled, seeds, c, noise=None: (
+        seen.append((noise, rollout(rolled, seeds, c, noise))) or (seen[-1][1])
+    )
+    terms = trainer.generator_step(0, False)
+    noise, fake = seen[0][0].detach(), seen[0][1]
+    assert torch.allclose(noise[~replayed, :, :n], torch.tensor(50.0), atol=0.2)  # the posterior's, drawn
+    assert float(noise[replayed, :, :n].abs().max()) < 10.0  # the standard normal's
+    error = (fake[~replayed] - future[~replayed]).abs().mean()  # the real windows of the encoded rollouts only
+    assert terms["generator/reconstruction"] == pytest.approx(float(error), rel=1e-5)
+    assert terms["generator/kl"] == pytest.approx(
+        0.5 * n * (50.0**2 + float(torch.tensor(-8.0).exp()) - 1 + 8), rel=1e-4
+    )
+    assert any(not torch.equal(a, b) for a, b in zip(before, posterior.parameters()))  # it learns with the generator
+    unencoded = Config.from_toml("improved", ["loss.reconstruction=2.0", "loss.reconstruction_share=0.0", *SMALL])
+    trainer = _session(unencoded, prepared, Context(0, 1, torch.device("cpu"))).trainer
+    assert trainer.generator_step(0, False)["generator/reconstruction"] == 0.0  # no rollout encoded
+    _refused_off_the_rollout_trainer_and_when_negative("reconstruction")
+    with pytest.raises(ConfigError, match="loss.reconstruction needs the generator's noise input"):
+        Config.from_toml("improved", ["loss.reconstruction=1.0", "model.noise=0"])
+    with pytest.raises(ConfigError, match=r"loss.reconstruction_share must be within \[0, 1\], got 1.5"):
+        Config.from_toml("improved", ["loss.reconstruction_share=1.5"])

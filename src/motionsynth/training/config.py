@@ -42,6 +42,9 @@ class LossConfig:
     twin: float = 0.0  # rollout trainer: TAC-GAN's twin classifier, learnt on generated chunks; the generator gains -twin x its CE
     classification_target: str = "label"  # rollout trainer: "label" or "real" (the belief on the real chunk)
     classification_over: str = "chunk"  # rollout trainer: Eq. 11 per "chunk", or on the "rollout"'s mean chunk logits
+    reconstruction: float = 0.0  # rollout trainer: rebuild real windows from their posterior's noise (cVAE-GAN)
+    reconstruction_kl: float = 0.01  # the posterior's KL from the standard normal, per unit of loss.reconstruction
+    reconstruction_share: float = 0.5  # the share of the rollouts from real seeds whose noise the posterior gives
 
     def __post_init__(self) -> None:
         if self.skeleton_form not in ("length", "relative", "vector"):
@@ -56,12 +59,14 @@ class LossConfig:
             raise ConfigError(
                 f"loss.classification_target must be 'label' or 'real', got {self.classification_target!r}"
             )
+        if not 0.0 <= self.reconstruction_share <= 1.0:
+            raise ConfigError(f"loss.reconstruction_share must be within [0, 1], got {self.reconstruction_share}")
         if self.classification_over not in ("chunk", "rollout"):
             raise ConfigError(
                 f"loss.classification_over must be 'chunk' or 'rollout', got {self.classification_over!r}"
             )
         for name in ("gradient_penalty", "skeleton", "blend", "classification", "speed", "contact", "diversity",
-                     "diversity_bound", "twin"):  # fmt: skip
+                     "diversity_bound", "twin", "reconstruction", "reconstruction_kl"):  # fmt: skip
             if getattr(self, name) < 0:
                 raise ConfigError(f"loss.{name} must not be negative (a weight of 0 switches it off), got "
                                   f"{getattr(self, name)}")  # fmt: skip
@@ -184,7 +189,7 @@ class Config:
                 f"train.rollout_chunks x model.future ({t.rollout_chunks} x {m.future}) must be at least model.prior "
                 f"({m.prior}): replayed seeds are the last prior frames of a rollout (or set train.replay=0)"
             )
-        for term in ("speed", "contact", "diversity", "twin"):
+        for term in ("speed", "contact", "diversity", "twin", "reconstruction"):
             if getattr(self.loss, term) and not self.rollout_training:
                 raise ConfigError(
                     f"loss.{term} applies to train.algorithm 'rollout' only (it judges the rollouts of its "
@@ -205,6 +210,9 @@ class Config:
         if self.loss.diversity and not m.noise:
             raise ConfigError("loss.diversity needs the generator's noise input (model.noise > 0): it asks "
                               "rollouts from one seed with other noise to differ")  # fmt: skip
+        if self.loss.reconstruction and not m.noise:
+            raise ConfigError("loss.reconstruction needs the generator's noise input (model.noise > 0): its "
+                              "posterior encoder gives that noise")  # fmt: skip
         for name in ("critic_projection", "critic_global", "critic_spread"):
             if getattr(m, name) and not self.rollout_training:
                 raise ConfigError(

@@ -17,6 +17,9 @@ Differences from Algorithm 1 (training/trainers.py, kept as the paper's):
 - with ``loss.diversity``, the generator step's second half-batch repeats the first half's
   seeds with other noise, and the diversity-sensitive term (DSGAN) asks each pair to differ:
   without it the trained generator all but ignores its noise (docs/improved-model.md).
+- with ``loss.reconstruction``, a share of the rollouts from real seeds take their bottleneck
+  noise from a posterior encoder of the real window and are asked to rebuild it (BicycleGAN's
+  cVAE-GAN), so every real future of a seed has noise that leads to it.
 Bone lengths need no loss: the kinematic generator cannot change them.
 """
 
@@ -31,6 +34,7 @@ from torch.nn.parallel import DistributedDataParallel
 from motionsynth.core.errors import TrainingError
 from motionsynth.core.skeleton import CONTACT_HEIGHT
 from motionsynth.models import ControlClassifier, Rollout, SequenceCritic
+from motionsynth.models.posterior import PosteriorEncoder, kl_to_standard_normal
 from motionsynth.training import losses
 from motionsynth.training.config import Config
 from motionsynth.training.distributed import Context
@@ -73,6 +77,8 @@ class RolloutTrainer(AdversarialTrainer):
         )
         if config.loss.twin:  # TAC-GAN (Gong et al., NeurIPS 2019): learns the generated chunks' labels
             self._add("twin", ControlClassifier(config.model), t.lr, (t.beta1, t.beta2))
+        if config.loss.reconstruction:  # BicycleGAN's cVAE-GAN: the encoder of the real window's noise
+            self._add("posterior", PosteriorEncoder(config.model, t.rollout_chunks), t.lr, (t.beta1, t.beta2))
         self.mirror_order = torch.as_tensor(list(mirror), device=context.device)
         self.replay_seeds: torch.Tensor | None = None  # (R, P, C) the ends of earlier rollouts
         self.replay_controls: torch.Tensor | None = None
@@ -122,6 +128,27 @@ class RolloutTrainer(AdversarialTrainer):
 
     def _rollout(self, rolled, seeds: torch.Tensor, control: torch.Tensor, noise: torch.Tensor | None = None):
         return rolled(seeds, control, self._noises(len(seeds)) if noise is None else noise)
+
+    def _encoded(self, prior, future, seeds, control, noise) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """``loss.reconstruction``: (noise, encoded rows, KL per encoded row and chunk). A share
+        ``loss.reconstruction_share`` of the rollouts from real seeds take their bottleneck noise
+        from the posterior encoder of their real window, drawn with the reparameterisation."""
+        n = self.config.model.noise
+        draw = torch.rand(len(seeds), generator=self.random).to(seeds.device)
+        rows = self._fresh(prior, seeds) & (draw < self.config.loss.reconstruction_share)
+        mean, log_variance = self.wrapped["posterior"](torch.cat([prior, future], 1), control)
+        epsilon = torch.randn(mean.shape, generator=self.random).to(mean.device)
+        code = mean + (0.5 * log_variance).exp() * epsilon  # (B, K, n)
+        noise = torch.cat([torch.where(rows[:, None, None], code, noise[..., :n]), noise[..., n:]], dim=-1)
+        return noise, rows, kl_to_standard_normal(mean, log_variance)[rows]
+
+    @staticmethod
+    def _reconstruction(fake, future, encoded, kl) -> dict[str, torch.Tensor]:
+        """The encoded rollouts' mean absolute difference from their real windows (normalised
+        frames) and the posterior's mean KL per chunk; both 0 when no rollout was encoded."""
+        if not encoded.any():
+            return {"reconstruction": fake.new_zeros(()), "kl": fake.new_zeros(())}
+        return {"reconstruction": (fake[encoded] - future[encoded, : fake.shape[1]]).abs().mean(), "kl": kl.mean()}
 
     @staticmethod
     def _paired(*tensors: torch.Tensor) -> list[torch.Tensor]:
@@ -278,6 +305,8 @@ class RolloutTrainer(AdversarialTrainer):
                     prior, future, seeds, control = self._paired(prior, future, seeds, control)
                 generator.unramped_first = [] if ramped else None  # each chunk's own first frame
                 noise = self._noises(len(seeds))
+                if w.reconstruction:
+                    noise, encoded, kl = self._encoded(prior, future, seeds, control, noise)
                 fake = self._rollout(self.wrapped["rollout"], seeds, control, noise)
                 unramped = generator.unramped_first or ()
                 chunks, labels = self._chunks(fake, control)
@@ -309,12 +338,18 @@ class RolloutTrainer(AdversarialTrainer):
                         fake[:h], fake[h : 2 * h], noise[:h], noise[h : 2 * h], w.diversity_bound
                     )
                     weights["diversity"] = w.diversity
+                if w.reconstruction:
+                    terms.update(self._reconstruction(fake, future, encoded, kl))
+                    weights.update(reconstruction=w.reconstruction, kl=w.reconstruction * w.reconstruction_kl)
                 loss = sum(weights[k] * _finite(v, f"generator {k}", iteration) for k, v in terms.items())
-                self.optimisers["generator"].zero_grad(set_to_none=True)
+                learning = ["generator"] + (["posterior"] if w.reconstruction else [])
+                for name in learning:
+                    self.optimisers[name].zero_grad(set_to_none=True)
                 loss.backward()
                 if norms:
                     totals["grad_norm/generator"] += _gradient_norm(self.networks["generator"]) / t.n_generator
-                self.optimisers["generator"].step()
+                for name in learning:
+                    self.optimisers[name].step()
                 self._update_average(average_updates(iteration, t.n_generator, g))
                 self._remember(fake, control)
                 for k, v in terms.items():
