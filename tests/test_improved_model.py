@@ -811,7 +811,7 @@ def test_reconstruction_term_rebuilds_real_windows_from_the_posteriors_noise_aft
     noise, fake = seen[0][0].detach(), seen[0][1]
     assert torch.allclose(noise[~replayed, :, :n], torch.tensor(50.0), atol=0.2)  # the posterior's, drawn
     assert float(noise[replayed, :, :n].abs().max()) < 10.0  # the standard normal's
-    error = (fake[~replayed] - future[~replayed]).abs().mean()  # the real windows of the encoded rollouts only
+    error = (fake[~replayed] - future[~replayed]).detach().abs().mean()  # the real windows of the encoded rollouts only
     assert terms["generator/reconstruction"] == pytest.approx(float(error), rel=1e-5)
     assert terms["generator/kl"] == pytest.approx(
         0.5 * n * (50.0**2 + float(torch.tensor(-8.0).exp()) - 1 + 8), rel=1e-4
