@@ -223,9 +223,13 @@ IMPROVED_SMALL = ("model.hidden=16", "model.latent=32", "model.noise=4", "model.
                   "train.batch_size=8", "train.iterations=4", "train.log_every=1", "train.checkpoint_every=2")  # fmt: skip
 
 
-@pytest.mark.parametrize("config", ["smoke", "improved"])
-def test_two_process_gloo_training(prepared, tmp_path, config):
-    sets = [] if config == "smoke" else [item for s in IMPROVED_SMALL for item in ("--set", s)]
+@pytest.mark.parametrize(
+    "config,extra",
+    [("smoke", ()), ("improved", ()), ("improved", ("loss.reconstruction=1.0",))],
+    ids=["smoke", "improved", "improved-reconstruction"],
+)
+def test_two_process_gloo_training(prepared, tmp_path, config, extra):
+    sets = [] if config == "smoke" else [item for s in (*IMPROVED_SMALL, *extra) for item in ("--set", s)]
     result = subprocess.run(
         [sys.executable, "-m", "torch.distributed.run", "--nproc-per-node", "2", "--master-port", str(free_port()),
          "-m", "motionsynth", "train", "--config", config, "--data", str(prepared), "--out", str(tmp_path), "--set", "train.device='cpu'", *sets],
@@ -239,7 +243,8 @@ def test_two_process_gloo_training(prepared, tmp_path, config):
     assert len(lines) == 4 and lines[-1]["world_size"] == 2
     replicas = json.loads((run / "replicas.json").read_text())["checksums"]
     assert len(replicas) == 2
-    for name in ("generator", "critic", "classifier"):  # gradients were averaged: replicas agree
+    assert {"generator", "critic", "classifier"} <= set(replicas[0]) and ("posterior" in replicas[0]) == bool(extra)
+    for name in replicas[0]:  # gradients were averaged: replicas agree, the posterior encoder's too
         assert replicas[0][name] == pytest.approx(replicas[1][name], rel=1e-6, abs=1e-6), name
 
 
