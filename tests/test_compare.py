@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from motionsynth import ConfigError
@@ -47,8 +48,13 @@ def test_every_model_is_measured_on_the_same_held_out_subjects(board):
         assert s["fid_over_floor"] == pytest.approx(s["fid"]["mean"] / s["fid_floor"]["mean"])
         # one floor for everyone: the same splits of the same real clips
         assert s["fid_floor"]["mean"] == data["models"]["paper"]["short_horizon"]["fid_floor"]["mean"]
-        cas = scores["classification_accuracy_score"]
-        assert cas["score"] == pytest.approx(cas["accuracy"] / data["evaluator"]["accuracy_on_held_out_real"])
+        cas, reference = scores["classification_accuracy_score"], data["cas_reference"]
+        assert cas["classifiers"] == len(reference["seeds"]) == data["preset"]["cas_classifiers"] == 2
+        assert cas["score"] == pytest.approx(cas["accuracy"] / reference["accuracy"])  # means of two classifiers each
+        assert cas["accuracy"] == pytest.approx(np.mean(cas["accuracy_per_classifier"]))
+        assert reference["accuracy"] == pytest.approx(np.mean(reference["accuracy_per_classifier"]))
+        pairs = zip(cas["accuracy_per_classifier"], reference["accuracy_per_classifier"], strict=True)
+        assert cas["score_per_classifier"] == pytest.approx([a / r for a, r in pairs])
         assert set(scores["rollouts"]) == {"knock", "lift", "throw", "walk"}
         for action, r in scores["rollouts"].items():
             assert ROLLOUT_KEYS <= set(r), (name, action)
@@ -198,3 +204,23 @@ def test_short_clips_with_a_window_and_seed_of_their_own(tmp_path):
     result = cli("compare", "--preset", "smoke", "--data", str(tmp_path / "mine.npz"), "--window", "30",
                  "--seed-frames", "20", "--out", str(tmp_path / "d"))  # fmt: skip
     assert result.returncode == 2 and "at least twice the seed" in result.stderr and not (tmp_path / "d").exists()
+
+
+def test_the_real_trained_side_of_the_score_is_cached_under_the_evaluators_key(board, tmp_path):
+    from motionsynth.data.prepare import load_prepared
+    from motionsynth.evaluation.recogniser import evaluator_of
+    from motionsynth.workflows.compare import _cas_reference
+
+    out, data, _ = board
+    p = presets()["smoke"]
+    prepared = load_prepared(out / "prepared")
+    test, train = prepared.select("test"), prepared.select("train")
+    evaluator = evaluator_of(prepared, train, test, "action", 25, p.classifier, tmp_path)
+    assert evaluator.key == data["evaluator"]["cache_key"]
+    reference = _cas_reference(prepared, train, test, 25, evaluator, p, tmp_path)
+    assert reference == data["cas_reference"]  # trained again here: the same classifiers, the same numbers
+    path = tmp_path / f"cas-reference-{evaluator.key}-2.json"
+    path.write_text(json.dumps({**reference, "accuracy": 0.125}))
+    assert _cas_reference(prepared, train, test, 25, evaluator, p, tmp_path)["accuracy"] == 0.125  # read back
+    path.write_text("{not json")
+    assert _cas_reference(prepared, train, test, 25, evaluator, p, tmp_path) == reference  # unreadable: trained again

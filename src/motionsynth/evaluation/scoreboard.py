@@ -62,33 +62,65 @@ def real_reference(prepared: PreparedData, test: np.ndarray, prior: int, future:
 
 
 def classification_accuracy_score(
-    synthesizer, prepared, train_index, real_clips, y, evaluator, classifier: ClassifierConfig
+    synthesizer, prepared, train_index, real_clips, y, evaluator, classifier: ClassifierConfig, reference: dict
 ) -> dict:
-    """Ravuri & Vinyals' score: a classifier trained only on clips generated from the training
+    """Ravuri & Vinyals' score: classifiers trained only on clips generated from the training
     subjects' seeds (with their labels), tested on held-out real clips, over the accuracy of
-    the same classifier trained on real clips (the evaluator's)."""
+    the same classifiers trained on the real clips (``reference``, :func:`real_trained`): one
+    classifier per seed of the reference, the score the ratio of the mean accuracies (per
+    action, of the mean recalls). One such classifier's accuracy moves by several hundredths
+    with its seed alone (docs/evaluation.md), so a single one cannot separate two models."""
     from motionsynth.generation import generate_for_windows
 
     clips = flat(generate_for_windows(synthesizer, prepared, train_index, seed=7))
     labels = evaluator.labels(prepared.labels["action"][train_index])
-    predicted = generated_only_predictions(clips, labels, real_clips, y, evaluator.classes, classifier)
-    accuracy = float(np.mean(predicted == y))
-    recall = recall_per_class(predicted, y, evaluator.classes)
+    generated = trained_only_on(clips, labels, real_clips, y, evaluator.classes, classifier, reference["seeds"])
+    accuracy = [float(np.mean(p == y)) for p in generated]
+    recall = [recall_per_class(p, y, evaluator.classes) for p in generated]
+    mean_recall = {c: float(np.mean([r[c] for r in recall])) for c in evaluator.classes}
+    real_recall = reference["recall"]
     return {
-        "accuracy": accuracy,
-        "real_trained_accuracy": evaluator.accuracy,
-        "score": accuracy / max(evaluator.accuracy, 1e-12),
-        "per_action": {c: recall[c] / max(evaluator.recall[c], 1e-12) for c in evaluator.classes},
-        "per_action_recall": recall,
+        "accuracy": float(np.mean(accuracy)),
+        "real_trained_accuracy": reference["accuracy"],
+        "score": float(np.mean(accuracy)) / max(reference["accuracy"], 1e-12),
+        "classifiers": len(generated),
+        "accuracy_per_classifier": accuracy,
+        "score_per_classifier": [a / max(r, 1e-12) for a, r in zip(accuracy, reference["accuracy_per_classifier"])],
+        "per_action": {c: mean_recall[c] / max(real_recall[c], 1e-12) for c in evaluator.classes},
+        "per_action_recall": mean_recall,
     }
 
 
-def generated_only_predictions(clips, labels, real_clips, y, classes, classifier: ClassifierConfig) -> np.ndarray:
-    """The CAS classifier's predictions for ``real_clips``: trained on the (N, T, C) generated
-    ``clips`` with their ``labels`` only (seed 0)."""
+def real_trained(
+    real_train_clips, real_labels, real_clips, y, classes, classifier: ClassifierConfig, count: int
+) -> dict:
+    """The denominators of the classification accuracy score: ``count`` classifiers (seeds 0 to
+    count - 1) trained on the real training clips, their mean accuracy and mean recall per
+    class on the held-out real clips, and each one's accuracy."""
+    seeds = list(range(count))
+    predicted = trained_only_on(real_train_clips, real_labels, real_clips, y, classes, classifier, seeds)
+    accuracy = [float(np.mean(p == y)) for p in predicted]
+    recall = [recall_per_class(p, y, classes) for p in predicted]
+    return {
+        "seeds": seeds,
+        "accuracy": float(np.mean(accuracy)),
+        "accuracy_per_classifier": accuracy,
+        "recall": {c: float(np.mean([r[c] for r in recall])) for c in classes},
+    }
+
+
+def trained_only_on(clips, labels, real_clips, y, classes, classifier: ClassifierConfig, seeds) -> list[np.ndarray]:
+    """Predictions for ``real_clips`` of one classifier per seed, each trained on the (N, T, C)
+    ``clips`` with their ``labels`` only."""
     pool = Pool(np.concatenate([clips, real_clips]), np.concatenate([labels, y]), classes)
-    task = Task("generated-only", np.arange(len(clips)), np.arange(len(clips), len(clips) + len(y)), seed=0)
-    return train_batched(pool, [task], classifier)[0]
+    train, test = np.arange(len(clips)), np.arange(len(clips), len(clips) + len(y))
+    return train_batched(pool, [Task(f"trained-only-{s}", train, test, seed=s) for s in seeds], classifier)
+
+
+def generated_only_predictions(clips, labels, real_clips, y, classes, classifier: ClassifierConfig) -> np.ndarray:
+    """The predictions for ``real_clips`` of one classifier (seed 0) trained on the (N, T, C)
+    generated ``clips`` with their ``labels`` only."""
+    return trained_only_on(clips, labels, real_clips, y, classes, classifier, [0])[0]
 
 
 def rollout_measures(

@@ -44,6 +44,7 @@ from motionsynth.evaluation.scoreboard import (
     action_index,
     classification_accuracy_score,
     real_reference,
+    real_trained,
     rollout_measures,
     rollout_positions,
     rollout_seeds,
@@ -63,7 +64,9 @@ STATISTICS = (
     "FID: random halves A/B of the held-out real clips; floor = FID(A, B), model = FID(clips generated from A's seeds, B), "
     "both N/2 vs N/2; diversity and multimodality from pairs drawn without replacement; mean and 1.96 std / sqrt(n) over "
     "the repetitions (new splits and pairs, one generated set); a recognition evaluator trained once on the real training "
-    "split (cached by data hash) for every model"
+    "split (cached by data hash) for every model; the classification accuracy score: the mean accuracy of "
+    "preset.cas_classifiers classifiers (seeds 0, 1, ...) trained on generated clips over the mean of as many trained on "
+    "the real training clips (cached), per action the same with mean recalls"
 )
 
 
@@ -79,6 +82,7 @@ class ComparePreset:
     classifier: ClassifierConfig
     models: dict[str, tuple[str, tuple[str, ...]]] = field(default_factory=dict)
     windows_per_group: int = 0  # 0: every window
+    cas_classifiers: int = 1  # classifiers per side of the classification accuracy score, seeds 0, 1, ...
 
 
 def presets() -> dict[str, ComparePreset]:
@@ -91,6 +95,8 @@ def presets() -> dict[str, ComparePreset]:
             models = {k: (v["config"], tuple(v.get("set", ()))) for k, v in table.pop("models").items()}
             classifier = ClassifierConfig(**table.pop("classifier"))
             out[name] = ComparePreset(name=name, classifier=classifier, models=models, **table)
+            if out[name].cas_classifiers < 1:
+                raise TypeError(f"cas_classifiers must be at least 1, got {out[name].cas_classifiers}")
         except (KeyError, TypeError) as error:
             known = ", ".join(f.name for f in fields(ComparePreset))
             raise ConfigError(f"configs/compare.toml [{name}]: {error} (keys: {known})") from None
@@ -194,10 +200,12 @@ def compare(
     evaluator = evaluator_of(prepared, train_index, test, "action", prior, p.classifier, cache_dir())
     stages.say(f"      evaluator accuracy on held-out real clips: {evaluator.accuracy:.3f}")
     real = real_reference(prepared, test, prior, configs[chosen[0]].model.future)
+    stages.say(f"      {p.cas_classifiers} real-trained classifiers for the classification accuracy score (cached)")
+    reference = _cas_reference(prepared, train_index, test, prior, evaluator, p, cache_dir())
     scores = {}
     for i, name in enumerate(chosen):
         stages.say(f"[4/5] measuring {i + 1}/{len(chosen)}: {name}")
-        scores[name] = _scores(stages, name, runs[name], prepared, evaluator, real)
+        scores[name] = _scores(stages, name, runs[name], prepared, evaluator, real, reference)
     stages.say("[5/5] scoreboard and pictures")
     board = {
         "schema": SCHEMA,
@@ -208,6 +216,7 @@ def compare(
         "statistics": STATISTICS,
         "evaluator": {"accuracy_on_held_out_real": evaluator.accuracy, "recall": evaluator.recall,
                       "classifier": asdict(p.classifier), "cache_key": evaluator.key},
+        "cas_reference": reference,
         "real": real,
         "models": scores,
         "runs": {name: str(Path(run).relative_to(out)) for name, run in runs.items()},
@@ -370,7 +379,29 @@ def _train(stages: Stages, name: str, config: Config, data: Path) -> Path:
     return run
 
 
-def _scores(stages: Stages, name: str, run: Path, prepared: PreparedData, evaluator: Evaluator, real: dict) -> dict:
+def _cas_reference(prepared, train_index, test, prior, evaluator: Evaluator, p: ComparePreset, cache: Path) -> dict:
+    """The classification accuracy score's real-trained side (scoreboard.real_trained), kept
+    beside the evaluator in the cache under its key (which digests the data, the split and the
+    classifier) and the number of classifiers."""
+    path = cache / f"cas-reference-{evaluator.key}-{p.cas_classifiers}.json"
+    if path.is_file():
+        try:
+            return json.loads(path.read_text())
+        except (OSError, ValueError):
+            pass  # unreadable: train again and overwrite
+
+    def real(index):
+        return flat(prepared.windows[index, prior:]), evaluator.labels(prepared.labels["action"][index])
+
+    reference = real_trained(*real(train_index), *real(test), evaluator.classes, p.classifier, p.cas_classifiers)
+    cache.mkdir(parents=True, exist_ok=True)
+    write_bytes_atomic(path, json.dumps(reference, indent=1).encode())
+    return reference
+
+
+def _scores(
+    stages: Stages, name: str, run: Path, prepared: PreparedData, evaluator: Evaluator, real: dict, reference: dict
+) -> dict:
     path = stages.out / "models" / name / "scores.json"
     if path.is_file():
         return json.loads(path.read_text())
@@ -390,7 +421,9 @@ def _scores(stages: Stages, name: str, run: Path, prepared: PreparedData, evalua
         lambda rep: (g_features, g_predicted), r_features, y, evaluator.classes, p.repetitions
     )
     stages.say("      classification accuracy score (a classifier trained on generated clips only)")
-    cas = classification_accuracy_score(synthesizer, prepared, train_index, real_clips, y, evaluator, p.classifier)
+    cas = classification_accuracy_score(
+        synthesizer, prepared, train_index, real_clips, y, evaluator, p.classifier, reference
+    )
     stages.say(f"      {p.rollout_seconds:g} s rollouts, {p.rollout_samples} per action")
     rollouts = {
         action: rollout_measures(synthesizer, prepared, index, p.rollout_seconds, p.rollout_samples, real[action])
