@@ -420,7 +420,7 @@ def _scores(
     statistics = quality.set_statistics(
         lambda rep: (g_features, g_predicted), r_features, y, evaluator.classes, p.repetitions
     )
-    stages.say("      classification accuracy score (a classifier trained on generated clips only)")
+    stages.say(f"      classification accuracy score ({p.cas_classifiers} classifiers trained on generated clips only)")
     cas = classification_accuracy_score(
         synthesizer, prepared, train_index, real_clips, y, evaluator, p.classifier, reference
     )
