@@ -75,19 +75,17 @@ def classification_accuracy_score(
     clips = flat(generate_for_windows(synthesizer, prepared, train_index, seed=7))
     labels = evaluator.labels(prepared.labels["action"][train_index])
     generated = trained_only_on(clips, labels, real_clips, y, evaluator.classes, classifier, reference["seeds"])
-    accuracy = [float(np.mean(p == y)) for p in generated]
-    recall = [recall_per_class(p, y, evaluator.classes) for p in generated]
-    mean_recall = {c: float(np.mean([r[c] for r in recall])) for c in evaluator.classes}
-    real_recall = reference["recall"]
+    own = _mean_scores(generated, y, evaluator.classes)
+    pairs = zip(own["accuracy_per_classifier"], reference["accuracy_per_classifier"], strict=True)
     return {
-        "accuracy": float(np.mean(accuracy)),
+        "accuracy": own["accuracy"],
         "real_trained_accuracy": reference["accuracy"],
-        "score": float(np.mean(accuracy)) / max(reference["accuracy"], 1e-12),
+        "score": own["accuracy"] / max(reference["accuracy"], 1e-12),
         "classifiers": len(generated),
-        "accuracy_per_classifier": accuracy,
-        "score_per_classifier": [a / max(r, 1e-12) for a, r in zip(accuracy, reference["accuracy_per_classifier"])],
-        "per_action": {c: mean_recall[c] / max(real_recall[c], 1e-12) for c in evaluator.classes},
-        "per_action_recall": mean_recall,
+        "accuracy_per_classifier": own["accuracy_per_classifier"],
+        "score_per_classifier": [a / max(r, 1e-12) for a, r in pairs],
+        "per_action": {c: own["recall"][c] / max(reference["recall"][c], 1e-12) for c in evaluator.classes},
+        "per_action_recall": own["recall"],
     }
 
 
@@ -99,10 +97,15 @@ def real_trained(
     class on the held-out real clips, and each one's accuracy."""
     seeds = list(range(count))
     predicted = trained_only_on(real_train_clips, real_labels, real_clips, y, classes, classifier, seeds)
+    return {"seeds": seeds, **_mean_scores(predicted, y, classes)}
+
+
+def _mean_scores(predicted: list[np.ndarray], y: np.ndarray, classes) -> dict:
+    """Several classifiers' predictions of ``y``: the mean accuracy, each one's, and the mean
+    recall per class."""
     accuracy = [float(np.mean(p == y)) for p in predicted]
     recall = [recall_per_class(p, y, classes) for p in predicted]
     return {
-        "seeds": seeds,
         "accuracy": float(np.mean(accuracy)),
         "accuracy_per_classifier": accuracy,
         "recall": {c: float(np.mean([r[c] for r in recall])) for c in classes},
