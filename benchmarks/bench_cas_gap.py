@@ -11,7 +11,8 @@ For one model of the folder, with the scoreboard's own evaluator (cached) and cl
 - the spread of mean joint speed of the generated and the real continuations, per action, and
   how far a continuation's speed follows its seed's;
 - per action: how far the wrists reach over a continuation (the diagonal of the box either
-  wrist's path fills, the larger), generated against real, and how far the trunk leans;
+  wrist's path fills, the larger), generated against real, how far the trunk leans, and how
+  often the lower wrist comes within 0.6 m of the ground (a bend), also after a seed that bends;
 - per action and affect: the CAS classifier's recall on held-out real clips, and the mean
   joint speed of the generated and the real continuations (does the motion follow its affect?).
 
@@ -140,31 +141,55 @@ def main() -> None:
     by_affect(prepared, test, train, predicted, y, classes, g, r)
 
 
-def reach(prepared, train, generated, classes, q) -> None:
-    """Per action, percentiles ``q`` of each continuation's wrist extent (the diagonal of the box
-    each wrist's path fills, the larger of the two, metres) and of its trunk's largest lean from vertical
-    (pelvis to neck, degrees), generated | real continuations of the training windows."""
+BEND_M = 0.6  # a bend: the lower wrist within this height of the ground (the seed's lowest ankle)
+
+
+def postures(prepared, clips: np.ndarray, ground: np.ndarray) -> dict[str, np.ndarray]:
+    """(N, T, J, 3) metres -> per clip: the larger wrist's extent (the diagonal of the box its path
+    fills, m), the trunk's largest lean from vertical (pelvis to neck, degrees), and whether the
+    lower wrist comes within ``BEND_M`` of ``ground`` (N,) (a bend, as a lift or a pick-up)."""
     names = prepared.skeleton.joint_names
     wrists = [names.index(n) for n in ("left_wrist", "right_wrist")]
     pelvis, neck = names.index("pelvis"), names.index("neck")
-    real = prepared.windows[train, -generated.shape[1] :].reshape(generated.shape)
+    paths = clips[:, :, wrists]
+    trunk = clips[:, :, neck] - clips[:, :, pelvis]
+    return {
+        "extent": np.linalg.norm(paths.max(axis=1) - paths.min(axis=1), axis=-1).max(axis=1),
+        "lean": np.degrees(np.arccos(np.clip(trunk[..., 2] / np.linalg.norm(trunk, axis=-1), -1, 1))).max(axis=1),
+        "bend": paths[..., 2].min(axis=(1, 2)) - ground < BEND_M,
+    }
+
+
+def seed_ground(prepared, seeds: np.ndarray) -> np.ndarray:
+    """(N, P, J, 3) seed frames -> (N,) the lowest ankle height of each seed."""
+    return seeds[:, :, prepared.skeleton.ankles, 2].min(axis=(1, 2))
+
+
+def reach(prepared, train, generated, classes, q) -> None:
+    """Per action, percentiles ``q`` of each continuation's wrist extent and trunk lean, and the
+    share of continuations that bend (all, and after a seed that already bends), generated
+    (real) continuations of the training windows."""
+    whole = prepared.windows[train].reshape(len(train), -1, *generated.shape[2:])
+    seeds = whole[:, : whole.shape[1] - generated.shape[1]]
+    ground = seed_ground(prepared, seeds)
+    g, r = postures(prepared, generated, ground), postures(prepared, whole[:, seeds.shape[1] :], ground)
+    bent_seed = postures(prepared, seeds, ground)["bend"]
     actions = prepared.labels["action"][train]
-
-    def measures(clips):
-        paths = clips[:, :, wrists]
-        extent = np.linalg.norm(paths.max(axis=1) - paths.min(axis=1), axis=-1).max(axis=1)
-        trunk = clips[:, :, neck] - clips[:, :, pelvis]
-        lean = np.degrees(np.arccos(np.clip(trunk[..., 2] / np.linalg.norm(trunk, axis=-1), -1, 1))).max(axis=1)
-        return extent, lean
-
-    (g_extent, g_lean), (r_extent, r_lean) = measures(generated), measures(real)
-    print(f"wrist extent, m | trunk lean, degrees; percentiles {q}, generated (real) continuations:")
+    print(
+        f"wrist extent, m | trunk lean, degrees; percentiles {q} | share that bends (after a bent seed), "
+        "generated (real) continuations:"
+    )
     for a in classes:
         m = actions == a
-        extents = f"{np.round(np.percentile(g_extent[m], q), 2)} ({np.round(np.percentile(r_extent[m], q), 2)})"
-        print(
-            f"  {a}: {extents} | {np.round(np.percentile(g_lean[m], q), 0)} ({np.round(np.percentile(r_lean[m], q), 0)})"
-        )
+        extents = f"{np.round(np.percentile(g['extent'][m], q), 2)} ({np.round(np.percentile(r['extent'][m], q), 2)})"
+        leans = f"{np.round(np.percentile(g['lean'][m], q), 0)} ({np.round(np.percentile(r['lean'][m], q), 0)})"
+        after = m & bent_seed
+        bends = f"{g['bend'][m].mean():.3f} ({r['bend'][m].mean():.3f})"
+        if after.any():
+            bends += (
+                f", after a bent seed {g['bend'][after].mean():.2f} ({r['bend'][after].mean():.2f}, n {after.sum()})"
+            )
+        print(f"  {a}: {extents} | {leans} | {bends}")
 
 
 def by_affect(prepared, test, train, predicted, y, classes, generated_speed, real_speed) -> None:

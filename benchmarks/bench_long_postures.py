@@ -1,0 +1,80 @@
+"""Do 30 s rollouts keep doing what their action does? From a `motionsynth compare` folder.
+
+Per model and action, the scoreboard's rollouts (its seeds, length and sample count) are cut into
+windows as long as a real continuation. The script prints the share of those windows whose
+lower wrist comes within 0.6 m of the ground (a bend: a lift, a pick-up before a throw) and the
+share whose trunk leans more than 30 degrees from vertical, in the first, middle and last third
+of the rollout, beside the same shares over the real held-out windows of that action:
+
+    python benchmarks/bench_long_postures.py DIR [--model improved --model lstm]
+
+A frozen or drifting rollout shows as shares that fall, or climb, from third to third. An action
+whose real windows bend and whose rollouts never do lacks that way of doing it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from bench_cas_gap import compare_folder, postures, seed_ground
+from motionsynth.evaluation.scoreboard import action_index, rollout_positions, rollout_seeds
+
+LEAN_DEG = 30.0
+
+
+def shares(prepared, clips: np.ndarray, ground: np.ndarray) -> tuple[float, float]:
+    """The share of ``clips`` that bend and the share whose trunk leans past ``LEAN_DEG``."""
+    p = postures(prepared, clips, ground)
+    return float(p["bend"].mean()), float((p["lean"] > LEAN_DEG).mean())
+
+
+def thirds(prepared, positions: np.ndarray, prior: int, length: int) -> list[tuple[float, float]]:
+    """``shares`` over the windows of ``length`` frames after the seed of each rollout, pooled
+    per third of the rollout."""
+    ground = seed_ground(prepared, positions[:, :prior])
+    generated = positions[:, prior:]
+    count = generated.shape[1] // length
+    out = []
+    for part in np.array_split(np.arange(count), 3):
+        clips = np.concatenate([generated[:, k * length : (k + 1) * length] for k in part])
+        out.append(shares(prepared, clips, np.tile(ground, len(part))))
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("folder", type=Path, help="a finished `motionsynth compare --out` folder")
+    parser.add_argument("--model", action="append", help="a model's name in that folder (default: all)")
+    args = parser.parse_args()
+    board = json.loads((args.folder / "scoreboard.json").read_text())
+    for model in args.model or list(board["runs"]):
+        p, prepared, _, synthesizer, _ = compare_folder(args.folder, model)
+        prior = synthesizer.config.model.prior
+        length = prepared.windows.shape[1] - prior
+        joints = prepared.skeleton.joint_names
+        print(
+            f"{model}: bend | lean > {LEAN_DEG:g} deg, real held-out windows -> rollout thirds "
+            f"({p.rollout_samples} x {p.rollout_seconds:g} s per action)"
+        )
+        for action, index in action_index(prepared, prepared.select("test")).items():
+            real = prepared.windows[index].reshape(len(index), -1, len(joints), 3)
+            real_bend, real_lean = shares(prepared, real[:, prior:], seed_ground(prepared, real[:, :prior]))
+            positions, _ = rollout_positions(
+                synthesizer, prepared, rollout_seeds(index, p.rollout_samples), p.rollout_seconds
+            )
+            parts = thirds(prepared, positions, prior, length)
+            print(
+                f"  {action}: bend {real_bend:.2f} -> "
+                + " / ".join(f"{b:.2f}" for b, _ in parts)
+                + f" | lean {real_lean:.2f} -> "
+                + " / ".join(f"{le:.2f}" for _, le in parts),
+                flush=True,
+            )
+
+
+if __name__ == "__main__":
+    main()
