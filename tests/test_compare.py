@@ -18,6 +18,7 @@ ROLLOUT_KEYS = {
     "bone_error_1_5s", "bone_error_25_30s", "bone_error_max_per_second", "acceleration_25_30s_over_real",
     "energy_25_30s_over_real", "foot_skating", "foot_skating_over_real", "npss_0_5s", "npss_25_30s",
     "npss_late_over_early", "seam_jump_over_real_step", "chunk_locked_share", "chunk_locked_over_real", "frozen",
+    "bend_share_20_30s", "lean_share_20_30s",
     "exploding",
 }  # fmt: skip
 
@@ -58,6 +59,10 @@ def test_every_model_is_measured_on_the_same_held_out_subjects(board):
         assert set(scores["rollouts"]) == {"knock", "lift", "throw", "walk"}
         for action, r in scores["rollouts"].items():
             assert ROLLOUT_KEYS <= set(r), (name, action)
+            assert 0.0 <= r["bend_share_20_30s"] <= 1.0 and 0.0 <= r["lean_share_20_30s"] <= 1.0
+    real = data["real"]  # lifts bend to the floor, walks never do
+    assert real["lift"]["bend_share"] > max(real["knock"]["bend_share"], real["walk"]["bend_share"])
+    assert real["walk"]["bend_share"] == real["walk"]["lean_share"] == 0.0
     improved = data["models"]["improved"]["rollouts"]
     assert all(r["bone_error_max_per_second"] < 1e-3 for r in improved.values())  # exact by construction
     paper = data["models"]["paper"]["rollouts"]

@@ -97,3 +97,34 @@ def test_acceleration_and_energy_in_si_units():
     q = np.zeros((1, 31, 15, 3))
     q[0, :, :, 1] = (1.5 * t)[:, None]
     assert quality.energy(q, 30.0) == pytest.approx(1.5)
+
+
+def test_postures_see_a_bend_and_a_lean_and_nothing_in_a_standing_figure():
+    names = BML15.joint_names
+    stand = np.zeros((1, 10, len(names), 3))
+    height = {"head": 1.7, "neck": 1.5, "left_shoulder": 1.45, "right_shoulder": 1.45, "left_elbow": 1.15,
+              "right_elbow": 1.15, "left_wrist": 0.85, "right_wrist": 0.85, "pelvis": 1.0}  # fmt: skip
+    for name, z in height.items():
+        stand[..., names.index(name), 2] = z
+    ground = np.zeros(1)
+    assert quality.posture_shares(stand, BML15, ground) == (0.0, 0.0)
+    bend = stand.copy()
+    bend[:, 5, names.index("right_wrist"), 2] = 0.55  # one frame with a wrist 0.55 m above the ground
+    assert quality.postures(bend, BML15, ground)["bend"].tolist() == [True]
+    assert quality.postures(bend, BML15, ground + 0.1)["bend"].tolist() == [True]
+    assert quality.postures(bend, BML15, ground - 0.1)["bend"].tolist() == [False]  # the ground decides
+    lean = stand.copy()
+    lean[:, 3:6, names.index("neck")] = [0.35, 0.0, 1.35]  # 0.35 m forward over 0.35 m up: 45 degrees
+    p = quality.postures(lean, BML15, ground)
+    assert p["lean"][0] == pytest.approx(45.0)
+    clips = np.concatenate([stand, bend, lean, lean])
+    assert quality.posture_shares(clips, BML15, np.zeros(4)) == (0.25, 0.5)
+    assert quality.posture_shares(clips[:, :0], BML15, np.zeros(4)) == (None, None)  # no frames
+
+
+def test_postures_are_none_for_a_skeleton_without_wrists():
+    from motionsynth.core.skeleton import Skeleton
+
+    bare = Skeleton("bare", ("pelvis", "neck"), (-1, 0), (0, 1))
+    assert quality.postures(np.zeros((2, 5, 2, 3)), bare, np.zeros(2)) is None
+    assert quality.posture_shares(np.zeros((2, 5, 2, 3)), bare, np.zeros(2)) == (None, None)

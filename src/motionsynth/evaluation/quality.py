@@ -143,6 +143,40 @@ def chunk_locked_share(series: np.ndarray, chunk: int, chunks: int) -> float:
     return float(np.mean(locked / np.maximum(total, 1e-12)))
 
 
+BEND_HEIGHT = 0.6  # m: the lower wrist this close to the ground is a bend (a lift, a pick-up)
+LEAN_DEG = 30.0  # degrees: the trunk (pelvis to neck) this far from vertical is a lean
+POSTURE_JOINTS = ("left_wrist", "right_wrist", "pelvis", "neck")
+
+
+def postures(positions: np.ndarray, skeleton, ground: np.ndarray) -> dict[str, np.ndarray] | None:
+    """Per clip of (N, T, J, 3): the larger wrist's extent (the diagonal of the box its path fills,
+    m), the trunk's largest lean from vertical (degrees), and whether the lower wrist comes
+    within ``BEND_HEIGHT`` of ``ground`` (N,) (the seed's lowest ankle, say). None for a skeleton
+    without wrists, pelvis and neck."""
+    if not all(n in skeleton.joint_names for n in POSTURE_JOINTS):
+        return None
+    left, right, pelvis, neck = (skeleton.joint_names.index(n) for n in POSTURE_JOINTS)
+    p = np.asarray(positions, np.float64)
+    paths = p[:, :, [left, right]]
+    trunk = p[:, :, neck] - p[:, :, pelvis]
+    upright = np.clip(trunk[..., 2] / np.maximum(np.linalg.norm(trunk, axis=-1), 1e-12), -1, 1)
+    return {
+        "extent": np.linalg.norm(paths.max(axis=1) - paths.min(axis=1), axis=-1).max(axis=1),
+        "lean": np.degrees(np.arccos(upright)).max(axis=1),
+        "bend": paths[..., 2].min(axis=(1, 2)) - ground < BEND_HEIGHT,
+    }
+
+
+def posture_shares(positions: np.ndarray, skeleton, ground: np.ndarray) -> tuple[float | None, float | None]:
+    """The share of clips that bend and the share whose trunk leans past ``LEAN_DEG`` (``postures``)."""
+    if not np.size(positions):
+        return None, None
+    p = postures(positions, skeleton, ground)
+    if p is None:
+        return None, None
+    return float(p["bend"].mean()), float((p["lean"] > LEAN_DEG).mean())
+
+
 def bone_error_by_second(positions: np.ndarray, reference: np.ndarray, bones, fps: float) -> np.ndarray:
     """(seconds,) mean |length - reference| / reference over motions, bones and each second's
     frames; ``reference`` (N, S) per motion (e.g. its seed's mean bone lengths)."""

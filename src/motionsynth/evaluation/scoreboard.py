@@ -53,6 +53,9 @@ def real_reference(prepared: PreparedData, test: np.ndarray, prior: int, future:
             "median_frame_step_m": float(np.median(frame_steps(clips))),
             "npss_real_vs_real": quality.npss(segments[order[:half]], segments[order[half:]]),
         }
+        ground = clips[:, :prior, prepared.skeleton.ankles, 2].min(axis=(1, 2))
+        bend, lean = quality.posture_shares(clips[:, prior:], prepared.skeleton, ground)
+        out[action].update(bend_share=bend, lean_share=lean)
         chunks = (clips.shape[1] - prior) // future  # a block of the chunk-locked share: one real continuation
         out[action].update(chunk_locked_chunks=None, chunk_locked_share=None)  # a block needs 2 chunks
         if chunks >= 2:
@@ -152,6 +155,9 @@ def rollout_measures(
     )
     late_energy = quality.energy(late, fps)
     skating = quality.skating_ratio(positions[:, c.prior :], fps, skeleton, ground)
+    last = 10 * second  # the last 10 s, in windows as long as a real continuation
+    pieces = quality.segments(positions, max(c.prior, positions.shape[1] - last), positions.shape[1], window)
+    bend, lean = quality.posture_shares(pieces, skeleton, np.tile(ground, len(pieces) // len(seeds)))
     finite = bool(np.isfinite(positions).all() and np.abs(positions).max() < 10.0)
     chunks = real["chunk_locked_chunks"]  # blocks as long as the real reference's (None: windows too short)
     generated = positions[:, c.prior :]
@@ -176,6 +182,8 @@ def rollout_measures(
         "seam_jump_over_real_step": quality.seam_ratio(positions, c.prior, c.future, real["median_frame_step_m"]),
         "chunk_locked_share": locked,
         "chunk_locked_over_real": None if locked is None else locked / max(real["chunk_locked_share"], 1e-12),
+        "bend_share_20_30s": bend,
+        "lean_share_20_30s": lean,
         "frozen": bool(late_energy < 0.1 * real["energy_m_per_s"]),
         "exploding": not finite,
     }

@@ -27,6 +27,8 @@ ROLLOUT_COLUMNS = (
     ("npss_late_over_early", "NPSS late / early", lambda v: v <= 1.5, "{:.2f}"),
     ("seam_jump_over_real_step", "seam / real step", None, "{:.2f}"),
     ("chunk_locked_over_real", "chunk-locked / real", None, "{:.2f}"),
+    ("bend_share_20_30s", "bends 20-30 s", None, "{:.2f}"),
+    ("lean_share_20_30s", "leans 20-30 s", None, "{:.2f}"),
 )
 
 
@@ -169,7 +171,7 @@ def write_markdown(path: Path, board: dict) -> Path:
         real = board["real"][action]
         lines += ["", f"Real {action}: acceleration {real['acceleration_m_per_s2']:.2f} m/s², energy "
                   f"{real['energy_m_per_s']:.3f} m/s, foot-skating ratio {real['foot_skating_ratio']:.3f}, NPSS real vs real "
-                  f"{real['npss_real_vs_real']:.3f}, chunk-locked share {_number(real['chunk_locked_share'])}, {real['clips']} clips at {real['fps_median']:.0f} fps.", ""]  # fmt: skip
+                  f"{real['npss_real_vs_real']:.3f}, chunk-locked share {_number(real['chunk_locked_share'])}, share that bends {_number(real['bend_share'])} and leans {_number(real['lean_share'])}, {real['clips']} clips at {real['fps_median']:.0f} fps.", ""]  # fmt: skip
         if action in board.get("pictures", {}):
             lines += [f"![{action}]({board['pictures'][action]})", ""]
     write_bytes_atomic(path, "\n".join(lines).encode())
