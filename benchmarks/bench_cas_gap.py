@@ -141,25 +141,6 @@ def main() -> None:
     by_affect(prepared, test, train, predicted, y, classes, g, r)
 
 
-BEND_M = 0.6  # a bend: the lower wrist within this height of the ground (the seed's lowest ankle)
-
-
-def postures(prepared, clips: np.ndarray, ground: np.ndarray) -> dict[str, np.ndarray]:
-    """(N, T, J, 3) metres -> per clip: the larger wrist's extent (the diagonal of the box its path
-    fills, m), the trunk's largest lean from vertical (pelvis to neck, degrees), and whether the
-    lower wrist comes within ``BEND_M`` of ``ground`` (N,) (a bend, as a lift or a pick-up)."""
-    names = prepared.skeleton.joint_names
-    wrists = [names.index(n) for n in ("left_wrist", "right_wrist")]
-    pelvis, neck = names.index("pelvis"), names.index("neck")
-    paths = clips[:, :, wrists]
-    trunk = clips[:, :, neck] - clips[:, :, pelvis]
-    return {
-        "extent": np.linalg.norm(paths.max(axis=1) - paths.min(axis=1), axis=-1).max(axis=1),
-        "lean": np.degrees(np.arccos(np.clip(trunk[..., 2] / np.linalg.norm(trunk, axis=-1), -1, 1))).max(axis=1),
-        "bend": paths[..., 2].min(axis=(1, 2)) - ground < BEND_M,
-    }
-
-
 def seed_ground(prepared, seeds: np.ndarray) -> np.ndarray:
     """(N, P, J, 3) seed frames -> (N,) the lowest ankle height of each seed."""
     return seeds[:, :, prepared.skeleton.ankles, 2].min(axis=(1, 2))
@@ -172,8 +153,9 @@ def reach(prepared, train, generated, classes, q) -> None:
     whole = prepared.windows[train].reshape(len(train), -1, *generated.shape[2:])
     seeds = whole[:, : whole.shape[1] - generated.shape[1]]
     ground = seed_ground(prepared, seeds)
-    g, r = postures(prepared, generated, ground), postures(prepared, whole[:, seeds.shape[1] :], ground)
-    bent_seed = postures(prepared, seeds, ground)["bend"]
+    skeleton = prepared.skeleton
+    g, r = quality.postures(generated, skeleton, ground), quality.postures(whole[:, seeds.shape[1] :], skeleton, ground)
+    bent_seed = quality.postures(seeds, skeleton, ground)["bend"]
     actions = prepared.labels["action"][train]
     print(
         f"wrist extent, m | trunk lean, degrees; percentiles {q} | share that bends (after a bent seed), "

@@ -20,20 +20,13 @@ from pathlib import Path
 
 import numpy as np
 
-from bench_cas_gap import compare_folder, postures, seed_ground
+from bench_cas_gap import compare_folder, seed_ground
+from motionsynth.evaluation import quality
 from motionsynth.evaluation.scoreboard import action_index, rollout_positions, rollout_seeds
-
-LEAN_DEG = 30.0
-
-
-def shares(prepared, clips: np.ndarray, ground: np.ndarray) -> tuple[float, float]:
-    """The share of ``clips`` that bend and the share whose trunk leans past ``LEAN_DEG``."""
-    p = postures(prepared, clips, ground)
-    return float(p["bend"].mean()), float((p["lean"] > LEAN_DEG).mean())
 
 
 def thirds(prepared, positions: np.ndarray, prior: int, length: int) -> list[tuple[float, float]]:
-    """``shares`` over the windows of ``length`` frames after the seed of each rollout, pooled
+    """``quality.posture_shares`` over the windows of ``length`` frames after the seed of each rollout, pooled
     per third of the rollout."""
     ground = seed_ground(prepared, positions[:, :prior])
     generated = positions[:, prior:]
@@ -41,7 +34,7 @@ def thirds(prepared, positions: np.ndarray, prior: int, length: int) -> list[tup
     out = []
     for part in np.array_split(np.arange(count), 3):
         clips = np.concatenate([generated[:, k * length : (k + 1) * length] for k in part])
-        out.append(shares(prepared, clips, np.tile(ground, len(part))))
+        out.append(quality.posture_shares(clips, prepared.skeleton, np.tile(ground, len(part))))
     return out
 
 
@@ -57,12 +50,14 @@ def main() -> None:
         length = prepared.windows.shape[1] - prior
         joints = prepared.skeleton.joint_names
         print(
-            f"{model}: bend | lean > {LEAN_DEG:g} deg, real held-out windows -> rollout thirds "
+            f"{model}: bend | lean > {quality.LEAN_DEG:g} deg, real held-out windows -> rollout thirds "
             f"({p.rollout_samples} x {p.rollout_seconds:g} s per action)"
         )
         for action, index in action_index(prepared, prepared.select("test")).items():
             real = prepared.windows[index].reshape(len(index), -1, len(joints), 3)
-            real_bend, real_lean = shares(prepared, real[:, prior:], seed_ground(prepared, real[:, :prior]))
+            real_bend, real_lean = quality.posture_shares(
+                real[:, prior:], prepared.skeleton, seed_ground(prepared, real[:, :prior])
+            )
             positions, _ = rollout_positions(
                 synthesizer, prepared, rollout_seeds(index, p.rollout_samples), p.rollout_seconds
             )
