@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -78,6 +79,23 @@ def test_report_and_pictures_are_written(board):
     assert "SYNTHETIC" in text and "floor" in text
     for action, picture in data["pictures"].items():
         assert (out / picture).stat().st_size > 10_000, action
+
+
+def test_a_folder_measured_before_a_measure_existed_still_gets_its_report(board, tmp_path):
+    from motionsynth.workflows.scoreboard_report import write_markdown
+
+    _, data, _ = board
+    old = json.loads(json.dumps(data))
+    for r in old["models"]["paper"]["rollouts"].values():
+        del r["bend_share_20_30s"], r["lean_share_20_30s"]  # scores.json of an older version
+    for real in old["real"].values():
+        del real["bend_share"], real["lean_share"]
+    text = write_markdown(tmp_path / "scoreboard.md", old).read_text()
+    rows = [line for line in text.splitlines() if re.search(r"\| (True|False) \| (True|False) \|$", line)]
+    paper = [row for row in rows if row.startswith("| paper |")]
+    assert len(paper) == 4 and all(re.search(r"\| - \| - \| \w+ \| \w+ \|$", row) for row in paper)
+    assert not any(re.search(r"\| - \| - \| \w+ \| \w+ \|$", row) for row in rows if row.startswith("| lstm |"))
+    assert "share that bends - and leans -" in text
 
 
 def test_a_second_run_reads_every_stage_back(board):

@@ -165,13 +165,16 @@ def write_markdown(path: Path, board: dict) -> Path:
         for name, s in models.items():
             r = s["rollouts"][action]
             cells = [
-                "-" if r[k] is None else fmt.format(r[k]) + _mark(test, r[k]) for k, _, test, fmt in ROLLOUT_COLUMNS
+                "-"
+                if r.get(k) is None
+                else fmt.format(r[k]) + _mark(test, r[k])  # None or measured by an older version
+                for k, _, test, fmt in ROLLOUT_COLUMNS
             ]
             lines.append(f"| {name} | " + " | ".join(cells) + f" | {r['frozen']} | {r['exploding']} |")
         real = board["real"][action]
         lines += ["", f"Real {action}: acceleration {real['acceleration_m_per_s2']:.2f} m/s², energy "
                   f"{real['energy_m_per_s']:.3f} m/s, foot-skating ratio {real['foot_skating_ratio']:.3f}, NPSS real vs real "
-                  f"{real['npss_real_vs_real']:.3f}, chunk-locked share {_number(real['chunk_locked_share'])}, share that bends {_number(real['bend_share'])} and leans {_number(real['lean_share'])}, {real['clips']} clips at {real['fps_median']:.0f} fps.", ""]  # fmt: skip
+                  f"{real['npss_real_vs_real']:.3f}, chunk-locked share {_number(real['chunk_locked_share'])}, share that bends {_number(real.get('bend_share'))} and leans {_number(real.get('lean_share'))}, {real['clips']} clips at {real['fps_median']:.0f} fps.", ""]  # fmt: skip
         if action in board.get("pictures", {}):
             lines += [f"![{action}]({board['pictures'][action]})", ""]
     write_bytes_atomic(path, "\n".join(lines).encode())
