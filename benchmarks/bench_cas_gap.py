@@ -141,19 +141,14 @@ def main() -> None:
     by_affect(prepared, test, train, predicted, y, classes, g, r)
 
 
-def seed_ground(prepared, seeds: np.ndarray) -> np.ndarray:
-    """(N, P, J, 3) seed frames -> (N,) the lowest ankle height of each seed."""
-    return seeds[:, :, prepared.skeleton.ankles, 2].min(axis=(1, 2))
-
-
 def reach(prepared, train, generated, classes, q) -> None:
     """Per action, percentiles ``q`` of each continuation's wrist extent and trunk lean, and the
     share of continuations that bend (all, and after a seed that already bends), generated
     (real) continuations of the training windows."""
     whole = prepared.windows[train].reshape(len(train), -1, *generated.shape[2:])
     seeds = whole[:, : whole.shape[1] - generated.shape[1]]
-    ground = seed_ground(prepared, seeds)
     skeleton = prepared.skeleton
+    ground = quality.seed_ground(seeds, skeleton)
     g, r = quality.postures(generated, skeleton, ground), quality.postures(whole[:, seeds.shape[1] :], skeleton, ground)
     bent_seed = quality.postures(seeds, skeleton, ground)["bend"]
     actions = prepared.labels["action"][train]

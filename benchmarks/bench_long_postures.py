@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bench_cas_gap import compare_folder, seed_ground
+from bench_cas_gap import compare_folder
 from motionsynth.evaluation import quality
 from motionsynth.evaluation.scoreboard import action_index, rollout_positions, rollout_seeds
 
@@ -28,12 +28,12 @@ from motionsynth.evaluation.scoreboard import action_index, rollout_positions, r
 def thirds(prepared, positions: np.ndarray, prior: int, length: int) -> list[tuple[float, float]]:
     """``quality.posture_shares`` over the windows of ``length`` frames after the seed of each rollout, pooled
     per third of the rollout."""
-    ground = seed_ground(prepared, positions[:, :prior])
-    generated = positions[:, prior:]
-    count = generated.shape[1] // length
+    ground = quality.seed_ground(positions[:, :prior], prepared.skeleton)
+    count = (positions.shape[1] - prior) // length
     out = []
     for part in np.array_split(np.arange(count), 3):
-        clips = np.concatenate([generated[:, k * length : (k + 1) * length] for k in part])
+        start, stop = prior + part[0] * length, prior + (part[-1] + 1) * length
+        clips = quality.segments(positions, start, stop, length)
         out.append(quality.posture_shares(clips, prepared.skeleton, np.tile(ground, len(part))))
     return out
 
@@ -56,7 +56,7 @@ def main() -> None:
         for action, index in action_index(prepared, prepared.select("test")).items():
             real = prepared.windows[index].reshape(len(index), -1, len(joints), 3)
             real_bend, real_lean = quality.posture_shares(
-                real[:, prior:], prepared.skeleton, seed_ground(prepared, real[:, :prior])
+                real[:, prior:], prepared.skeleton, quality.seed_ground(real[:, :prior], prepared.skeleton)
             )
             positions, _ = rollout_positions(
                 synthesizer, prepared, rollout_seeds(index, p.rollout_samples), p.rollout_seconds

@@ -148,6 +148,12 @@ LEAN_DEG = 30.0  # degrees: the trunk (pelvis to neck) this far from vertical is
 POSTURE_JOINTS = ("left_wrist", "right_wrist", "pelvis", "neck")
 
 
+def seed_ground(seeds: np.ndarray, skeleton) -> np.ndarray:
+    """(N, P, J, 3) seed frames -> (N,) each seed's lowest ankle height: the ground its
+    continuation is measured against, so that a sinking figure cannot define its own floor."""
+    return np.asarray(seeds)[:, :, skeleton.ankles, 2].min(axis=(1, 2))
+
+
 def postures(positions: np.ndarray, skeleton, ground: np.ndarray) -> dict[str, np.ndarray] | None:
     """Per clip of (N, T, J, 3): the larger wrist's extent (the diagonal of the box its path fills,
     m), the trunk's largest lean from vertical (degrees), and whether the lower wrist comes

@@ -53,7 +53,7 @@ def real_reference(prepared: PreparedData, test: np.ndarray, prior: int, future:
             "median_frame_step_m": float(np.median(frame_steps(clips))),
             "npss_real_vs_real": quality.npss(segments[order[:half]], segments[order[half:]]),
         }
-        ground = clips[:, :prior, prepared.skeleton.ankles, 2].min(axis=(1, 2))
+        ground = quality.seed_ground(clips[:, :prior], prepared.skeleton)
         bend, lean = quality.posture_shares(clips[:, prior:], prepared.skeleton, ground)
         out[action].update(bend_share=bend, lean_share=lean)
         chunks = (clips.shape[1] - prior) // future  # a block of the chunk-locked share: one real continuation
@@ -147,7 +147,7 @@ def rollout_measures(
     early = positions[:, second : 5 * second]
     late = positions[:, -5 * second :]
     window = prepared.windows.shape[1] - c.prior
-    ground = seed_part[:, :, skeleton.ankles, 2].min(axis=(1, 2))
+    ground = quality.seed_ground(seed_part, skeleton)
     real_segments = flat(prepared.windows[index, c.prior :])
     npss_early = quality.npss(flat(quality.segments(positions, c.prior, 5 * second, window)), real_segments)
     npss_late = quality.npss(
