@@ -683,17 +683,13 @@ def _refused_off_the_rollout_trainer_and_when_negative(term):
         Config.from_toml("improved", [f"loss.{term}=-1.0"])
 
 
-def _term(trainer, name):
-    """The rollout trainer's ``name`` term as the generator step calls it, on (prior, future,
-    seeds, fake)."""
-    term = getattr(trainer, f"_{name}")
-    return lambda prior, future, seeds, fake: term(trainer._after_real_seeds(prior, future, seeds, fake), fake)
-
-
 def test_speed_term_compares_each_chunks_speed_with_the_real_windows_after_real_seeds_only(prepared):
     config = Config.from_toml("improved", ["loss.speed=1.0", *SMALL])
     trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
-    speed = _term(trainer, "speed")
+
+    def speed(prior, future, seeds, fake):  # as the generator step calls it
+        return trainer._speed(trainer._after_real_seeds(prior, future, seeds, fake), fake)
+
     prior, future, _ = trainer._real()
     assert float(speed(prior, future, prior, future)) < 1e-6  # the real continuation itself
     busy = future.clone()
@@ -712,34 +708,60 @@ def test_speed_term_compares_each_chunks_speed_with_the_real_windows_after_real_
     _refused_off_the_rollout_trainer_and_when_negative("speed")
 
 
-def test_contact_term_counts_only_ground_sliding_beyond_the_real_windows_after_real_seeds(prepared):
-    config = Config.from_toml("improved", ["loss.contact=1.0", *SMALL])
+def _contact_setting(prepared, *settings):
+    """The rollout trainer's contact term on (prior, future, seeds, fake), the rollouts' controls
+    those of the real windows unless given, and the trainer."""
+    config = Config.from_toml("improved", ["loss.contact=1.0", *settings, *SMALL])
     trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
-    contact = _term(trainer, "contact")
-    prior, future, _ = trainer._real()
+    prior, future, control = trainer._real()
+
+    def contact(prior, future, seeds, fake, controls=None):
+        return trainer._contact(prior, future, seeds, fake, control, control if controls is None else controls)
+
+    return trainer, prior, future, control, contact
+
+
+def _glide(trainer, future, metres_per_frame):
+    """``future`` with every joint gliding forward ``metres_per_frame`` a frame, as normalised frames."""
+    slid = trainer._metres(future).clone()
+    slid[..., 0] += metres_per_frame * torch.arange(future.shape[1], dtype=future.dtype)[:, None]
+    return (slid.flatten(2) - trainer.mean) / trainer.std
+
+
+def test_contact_term_counts_only_ground_sliding_beyond_the_real_windows_after_real_seeds(prepared):
+    trainer, prior, future, _, contact = _contact_setting(prepared)
     assert float(contact(prior, future, prior, future)) == 0.0  # the real continuation itself
     metres = trainer._metres(future)
-    slid = metres.clone()
-    slid[..., 0] += 0.02 * torch.arange(future.shape[1], dtype=future.dtype)[:, None]  # glides 2 cm a frame
-    as_frames = lambda m: (m.flatten(2) - trainer.mean) / trainer.std  # noqa: E731
-    gliding = float(contact(prior, future, prior, as_frames(slid)))
+    gliding = float(contact(prior, future, prior, _glide(trainer, future, 0.02)))
     ground = trainer._metres(prior)[:, :, trainer.ankles, 2].amin(dim=(1, 2))
     feet = metres[:, :, trainer.ankles, 2] - ground[:, None, None] < 0.05
     share = float((feet[:, 1:] & feet[:, :-1]).float().mean())  # steps with an ankle on the ground
     assert share > 0.2 and gliding > 0.5 * 2.0 * share  # about 2 cm on every step a foot is down
-    lifted = slid.clone()
+    lifted = trainer._metres(_glide(trainer, future, 0.02))
     lifted[..., 2] += 1.0  # the same glide a metre up in the air: no foot on the ground
-    assert float(contact(prior, future, prior, as_frames(lifted))) == 0.0
+    assert float(contact(prior, future, prior, (lifted.flatten(2) - trainer.mean) / trainer.std)) == 0.0
     replayed = prior + 1.0  # seeds from earlier rollouts: no real window to compare with
-    assert float(contact(prior, future, replayed, as_frames(slid))) == 0.0
+    assert float(contact(prior, future, replayed, _glide(trainer, future, 0.02))) == 0.0
     assert "generator/contact" in trainer.generator_step(0, False)
-    both = Config.from_toml("improved", ["loss.contact=1.0", "loss.speed=1.0", *SMALL, *ONE_UPDATE])
-    trainer = _session(both, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
-    calls, after = [], trainer._after_real_seeds
-    trainer._after_real_seeds = lambda *a: calls.append(1) or after(*a)
-    terms = trainer.generator_step(0, False)
-    assert len(calls) == 1 and {"generator/contact", "generator/speed"} <= set(terms)  # one set of rollouts for both
     _refused_off_the_rollout_trainer_and_when_negative("contact")
+    with pytest.raises(ConfigError, match="loss.contact_seeds must be 'real' or 'all'"):
+        Config.from_toml("improved", ["loss.contact_seeds='some'"])
+
+
+def test_contact_term_after_all_seeds_holds_replayed_rollouts_to_the_real_windows_of_their_control(prepared):
+    trainer, prior, future, control, contact = _contact_setting(prepared, "loss.contact_seeds='all'")
+    slid = _glide(trainer, future, 0.02)
+    assert float(contact(prior, future, prior, slid)) == pytest.approx(
+        float(_contact_setting(prepared)[4](prior, future, prior, slid))
+    )  # real seeds alone: as after real seeds only
+    replayed = prior.roll(1, dims=0)  # the ends of earlier rollouts, each with its own control
+    controls = control.roll(1, dims=0)
+    assert float(contact(prior, future, replayed, future.roll(1, dims=0), controls)) < 0.05  # slides as real ones do
+    gliding = float(contact(prior, future, replayed, _glide(trainer, future.roll(1, dims=0), 0.02), controls))
+    assert gliding > 0.3  # a replayed rollout that glides pays for it
+    unknown = torch.zeros_like(control)  # a control none of the batch's real windows has: left out
+    assert float(contact(prior, future, replayed, _glide(trainer, future, 0.02), unknown)) == 0.0
+    assert trainer.generator_step(0, False)["generator/contact"] >= 0.0
 
 
 def test_diversity_term_pays_for_ignored_noise_and_pairs_the_generator_batch(prepared):

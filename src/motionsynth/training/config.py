@@ -37,6 +37,7 @@ class LossConfig:
     blend_seams: str = "first"  # rollout trainer: "first" (after the real seed) or "every" seam of a rollout, averaged
     speed: float = 0.0  # rollout trainer: each chunk's mean joint speed after a real seed against the real window's
     contact: float = 0.0  # rollout trainer: ankles sliding on the ground faster than in the real window
+    contact_seeds: str = "real"  # rollout trainer: the contact term after "real" seeds only, or "all" seeds
     diversity: float = 0.0  # rollout trainer: pairs of rollouts from one seed with other noise should differ (DSGAN)
     diversity_bound: float = 0.5  # the most the diversity term asks for: output / noise distance ratio
     twin: float = 0.0  # rollout trainer: TAC-GAN's twin classifier, learnt on generated chunks; the generator gains -twin x its CE
@@ -61,6 +62,8 @@ class LossConfig:
             )
         if not 0.0 <= self.reconstruction_share <= 1.0:
             raise ConfigError(f"loss.reconstruction_share must be within [0, 1], got {self.reconstruction_share}")
+        if self.contact_seeds not in ("real", "all"):
+            raise ConfigError(f"loss.contact_seeds must be 'real' or 'all', got {self.contact_seeds!r}")
         if self.classification_over not in ("chunk", "rollout"):
             raise ConfigError(
                 f"loss.classification_over must be 'chunk' or 'rollout', got {self.classification_over!r}"

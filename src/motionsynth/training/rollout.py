@@ -237,25 +237,34 @@ class RolloutTrainer(AdversarialTrainer):
 
         return ((speeds(generated) + 1e-4).log() - (speeds(real) + 1e-4).log()).abs().mean()
 
-    def _contact(self, pieces, fake: torch.Tensor):
-        """``loss.contact``'s term over ``_after_real_seeds``'s pieces: how much faster than in the
-        real window the ankles slide while near the ground (within CONTACT_HEIGHT of the
-        seed's lowest ankle in both frames of a step), in centimetres per frame, as max(0,
-        generated - real) per sample: a real walk's stance foot moves in the body frame, an arm
-        action's stands; 0 when no seed is real."""
-        if pieces is None:
-            return fake.new_zeros(())
-        seed, generated, real = pieces
-        ground = seed[:, :, self.ankles, 2].amin(dim=(1, 2))
+    def _contact(self, prior, future, seeds, fake, real_control, control) -> torch.Tensor:
+        """``loss.contact``'s term: how much faster than in real motion the ankles slide while
+        near the ground (within CONTACT_HEIGHT of the seed's lowest ankle in both frames of a
+        step), in centimetres per frame, as max(0, generated - real) per rollout: a real walk's
+        stance foot moves in the body frame, an arm action's stands. A rollout from a real seed
+        is held to the real window that followed it; with ``loss.contact_seeds = "all"`` a
+        rollout from a replayed seed is held to the mean of the batch's real windows of its
+        control (none there: it is left out). 0 when no rollout is judged."""
+        fresh = self._fresh(prior, seeds)
 
-        def sliding(positions):  # (B, 1 + T, J, 3) metres -> (B,) mean horizontal ankle step in contact, cm per frame
-            feet = positions[:, :, self.ankles]
+        def sliding(seed, frames):  # normalised (B, P, C), (B, T, C) -> (B,) mean horizontal ankle step in contact
+            ground = self._metres(seed)[:, :, self.ankles, 2].amin(dim=(1, 2))
+            feet = self._metres(torch.cat([seed[:, -1:], frames], 1))[:, :, self.ankles]  # the seam's step first
             low = feet[..., 2] - ground[:, None, None] < CONTACT_HEIGHT
             contact = (low[:, 1:] & low[:, :-1]).to(feet.dtype)
             steps = (feet[:, 1:, :, :2] - feet[:, :-1, :, :2]).square().sum(dim=-1).add(1e-12).sqrt()
             return 100.0 * (contact * steps).mean(dim=(1, 2))
 
-        return (sliding(generated) - sliding(real)).clamp_min(0).mean()
+        real = sliding(prior, future[:, : fake.shape[1]])
+        reference, judged = real, fresh
+        if self.config.loss.contact_seeds == "all":
+            same = (control[:, None] == real_control[None]).all(dim=-1).to(real.dtype)  # (B, B) rollout x real window
+            alike = (same @ real) / same.sum(dim=1).clamp_min(1.0)
+            reference = torch.where(fresh, real, alike)
+            judged = fresh | (same.sum(dim=1) > 0)
+        if not judged.any():
+            return fake.new_zeros(())
+        return (sliding(seeds, fake) - reference).clamp_min(0)[judged].mean()
 
     @staticmethod
     def _fresh(prior: torch.Tensor, seeds: torch.Tensor) -> torch.Tensor:
@@ -299,10 +308,12 @@ class RolloutTrainer(AdversarialTrainer):
         totals: dict[str, float] = defaultdict(float)
         try:
             for g in range(t.n_generator):
-                prior, future, control = self._real()
-                seeds, control = self._seeds(prior, control)
+                prior, future, real_control = self._real()
+                seeds, control = self._seeds(prior, real_control)
                 if w.diversity:
-                    prior, future, seeds, control = self._paired(prior, future, seeds, control)
+                    prior, future, seeds, control, real_control = self._paired(
+                        prior, future, seeds, control, real_control
+                    )
                 generator.unramped_first = [] if ramped else None  # each chunk's own first frame
                 noise = self._noises(len(seeds))
                 if w.reconstruction:
@@ -322,12 +333,11 @@ class RolloutTrainer(AdversarialTrainer):
                     "classification": classification,
                 }
                 weights = {"adversarial": 1.0, "blend": w.blend, "classification": w.classification}
-                pieces = self._after_real_seeds(prior, future, seeds, fake) if w.speed or w.contact else None
                 if w.speed:
-                    terms["speed"] = self._speed(pieces, fake)
+                    terms["speed"] = self._speed(self._after_real_seeds(prior, future, seeds, fake), fake)
                     weights["speed"] = w.speed
                 if w.contact:
-                    terms["contact"] = self._contact(pieces, fake)
+                    terms["contact"] = self._contact(prior, future, seeds, fake, real_control, control)
                     weights["contact"] = w.contact
                 if w.twin:
                     terms["twin"] = -losses.classification_loss(twin(chunks), labels, self.fields)
