@@ -587,6 +587,23 @@ def test_with_a_seam_ramp_the_blend_term_judges_the_decoders_own_first_frames(pr
     assert totals["generator/blend"] > 1000 * on_output  # the step judged the decoder's departures
 
 
+def test_replay_from_keeps_real_seeds_until_its_share_of_training(prepared):
+    config = Config.from_toml(
+        "improved",
+        ["train.replay=1.0", "train.replay_from=0.5", "train.iterations=10", "train.max_seconds=100", *SMALL],
+    )
+    trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    prior, _, control = trainer._real()
+    end = prior[:1].flip(1).expand_as(prior)  # every earlier rollout ended in the first seed played backwards
+    trainer._remember(end.repeat(1, 4, 1), control)
+    assert torch.equal(trainer._seeds(prior, control, 4)[0], prior)  # 40 % of the iterations, no time spent
+    assert torch.equal(trainer._seeds(prior, control, 5)[0], end)  # half: every seed replayed
+    trainer.elapsed = 60.0  # 60 % of max_seconds: replayed, however few the iterations
+    assert torch.equal(trainer._seeds(prior, control, 0)[0], end)
+    with pytest.raises(ConfigError, match="train.replay_from must be in"):
+        Config.from_toml("improved", ["train.replay_from=1.5"])
+
+
 def test_blend_every_seam_judges_the_seams_between_chunks_too(prepared):
     def blend(seams):
         config = Config.from_toml("improved", [f"loss.blend_seams='{seams}'", "loss.blend_form='velocity'", *SMALL])

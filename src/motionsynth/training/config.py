@@ -100,6 +100,7 @@ class TrainConfig:
     algorithm: str = "paper"  # "paper" (Algorithm 1) or "rollout" (the improved trainer, training/rollout.py)
     rollout_chunks: int = 4  # rollout: generator calls per training sequence (25 + 4 x 25 = 125 frames)
     replay: float = 0.5  # rollout: share of generator seeds taken from the generator's own earlier rollouts
+    replay_from: float = 0.0  # rollout: no seed is replayed before this share of training (iterations or max_seconds)
     mirror: float = 0.5  # rollout: share of real training sequences mirrored left/right
     balance: float = 0.0  # draw pairs of class c (data.control's first label) ~ count(c) ** -balance: 0 as in the data, 1 every class equally
 
@@ -126,7 +127,7 @@ class TrainConfig:
             raise ConfigError(f"train.algorithm must be 'paper' or 'rollout', got {self.algorithm!r}")
         if self.max_seconds < 0 or self.rollout_chunks < 1:
             raise ConfigError("train.max_seconds must not be negative and train.rollout_chunks must be at least 1")
-        for name in ("replay", "mirror", "balance"):
+        for name in ("replay", "replay_from", "mirror", "balance"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ConfigError(f"train.{name} must be in [0, 1], got {getattr(self, name)}")
         for name in ("beta1", "beta2"):

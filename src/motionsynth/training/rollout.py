@@ -101,10 +101,18 @@ class RolloutTrainer(AdversarialTrainer):
                 prior, future = both[:, : prior.shape[1]], both[:, prior.shape[1] :]
         return prior, future, control
 
-    def _seeds(self, prior: torch.Tensor, control: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def _replaying(self, iteration: int) -> bool:
+        """Whether seeds are replayed at ``iteration`` (0-based): from ``train.replay_from`` of
+        the training on, the share of ``train.iterations`` done or of ``train.max_seconds``
+        spent, whichever is further."""
+        t = self.config.train
+        done = max(iteration / t.iterations, self.elapsed / t.max_seconds if t.max_seconds else 0.0)
+        return t.replay > 0 and done >= t.replay_from
+
+    def _seeds(self, prior: torch.Tensor, control: torch.Tensor, iteration: int) -> tuple[torch.Tensor, torch.Tensor]:
         """Real seeds with a share replaced by ends of earlier rollouts (and their controls)."""
         share = self.config.train.replay
-        if not share or self.replay_seeds is None:
+        if self.replay_seeds is None or not self._replaying(iteration):
             return prior, control
         take = torch.rand(len(prior), generator=self.random).to(prior.device) < share
         pick = torch.randint(0, len(self.replay_seeds), (len(prior),), generator=self.random).to(prior.device)
@@ -161,7 +169,7 @@ class RolloutTrainer(AdversarialTrainer):
 
     def critic_step(self, iteration: int, norms: bool) -> dict:
         prior, future, real_control = self._real()
-        seeds, control = self._seeds(prior, real_control)
+        seeds, control = self._seeds(prior, real_control, iteration)
         with torch.no_grad():
             fake = self._rollout(self.rollout, seeds, control)
         real, generated = torch.cat([prior, future], 1), torch.cat([seeds, fake], 1)
@@ -309,7 +317,7 @@ class RolloutTrainer(AdversarialTrainer):
         try:
             for g in range(t.n_generator):
                 prior, future, real_control = self._real()
-                seeds, control = self._seeds(prior, real_control)
+                seeds, control = self._seeds(prior, real_control, iteration)
                 if w.diversity:
                     prior, future, seeds, control, real_control = self._paired(
                         prior, future, seeds, control, real_control
