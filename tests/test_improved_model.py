@@ -328,7 +328,7 @@ def test_classification_target_real_asks_each_chunk_for_the_real_windows_belief(
     batches, real = [], trainer._real
     trainer._real = lambda: batches.append(real()) or batches[-1]
     # the second half of the seeds replayed (here: the real seeds played backwards)
-    trainer._seeds = lambda prior, control: (torch.cat([prior[: b // 2], prior[b // 2 :].flip(1)]), control)
+    trainer._seeds = lambda prior, control, iteration: (torch.cat([prior[: b // 2], prior[b // 2 :].flip(1)]), control)
     outputs = []
     classifier.register_forward_hook(lambda module, args, out: outputs.append((args[0].detach(), out.detach())))
     totals = trainer.generator_step(0, False)
@@ -841,7 +841,7 @@ def test_reconstruction_term_rebuilds_real_windows_from_the_posteriors_noise_aft
     prior, future, control = trainer._real()
     replayed = torch.arange(len(prior)) < 3  # three seeds replayed, the rest real
     trainer._real = lambda: (prior, future, control)
-    trainer._seeds = lambda p, c: (torch.where(replayed[:, None, None], p.flip(0) + 0.5, p), c)
+    trainer._seeds = lambda p, c, iteration: (torch.where(replayed[:, None, None], p.flip(0) + 0.5, p), c)
     seen, rollout = [], trainer._rollout
     trainer._rollout = lambda rolled, seeds, c, noise=None: (
         seen.append((noise, rollout(rolled, seeds, c, noise))) or (seen[-1][1])
