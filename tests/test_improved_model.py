@@ -767,9 +767,10 @@ def test_contact_term_counts_only_ground_sliding_beyond_the_real_windows_after_r
 
 def test_contact_term_after_all_seeds_holds_replayed_rollouts_to_the_real_windows_of_their_control(prepared):
     trainer, prior, future, control, contact = _contact_setting(prepared, "loss.contact_seeds='all'")
+    *_, after_real_seeds = _contact_setting(prepared)
     slid = _glide(trainer, future, 0.02)
     assert float(contact(prior, future, prior, slid)) == pytest.approx(
-        float(_contact_setting(prepared)[4](prior, future, prior, slid))
+        float(after_real_seeds(prior, future, prior, slid))
     )  # real seeds alone: as after real seeds only
     replayed = prior.roll(1, dims=0)  # the ends of earlier rollouts, each with its own control
     controls = control.roll(1, dims=0)

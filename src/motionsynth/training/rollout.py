@@ -263,16 +263,21 @@ class RolloutTrainer(AdversarialTrainer):
             steps = (feet[:, 1:, :, :2] - feet[:, :-1, :, :2]).square().sum(dim=-1).add(1e-12).sqrt()
             return 100.0 * (contact * steps).mean(dim=(1, 2))
 
-        real = sliding(prior, future[:, : fake.shape[1]])
-        reference, judged = real, fresh
-        if self.config.loss.contact_seeds == "all":
-            same = (control[:, None] == real_control[None]).all(dim=-1).to(real.dtype)  # (B, B) rollout x real window
-            alike = (same @ real) / same.sum(dim=1).clamp_min(1.0)
-            reference = torch.where(fresh, real, alike)
+        everywhere = self.config.loss.contact_seeds == "all"
+        if everywhere:
+            same = (control[:, None] == real_control[None]).all(dim=-1).to(fake.dtype)  # (B, B) rollout x real window
             judged = fresh | (same.sum(dim=1) > 0)
+        else:
+            judged = fresh
         if not judged.any():
             return fake.new_zeros(())
-        return (sliding(seeds, fake) - reference).clamp_min(0)[judged].mean()
+        real = future[:, : fake.shape[1]]
+        if everywhere:
+            slid = sliding(prior, real)
+            reference = torch.where(fresh, slid, (same @ slid) / same.sum(dim=1).clamp_min(1.0))[judged]
+        else:  # only the judged rows' ankles: the term runs in every generator step of the preset
+            reference = sliding(prior[judged], real[judged])
+        return (sliding(seeds[judged], fake[judged]) - reference).clamp_min(0).mean()
 
     @staticmethod
     def _fresh(prior: torch.Tensor, seeds: torch.Tensor) -> torch.Tensor:
