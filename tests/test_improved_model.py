@@ -7,6 +7,7 @@ import torch
 from motionsynth import ConfigError
 from motionsynth.core.skeleton import BML15, bone_lengths
 from motionsynth.data.prepare import PrepareOptions, load_prepared, prepare, save_prepared
+from motionsynth.evaluation import quality
 from motionsynth.generation import Synthesizer
 from motionsynth.models import KinematicGenerator, ModelConfig, SequenceCritic, rollout
 from motionsynth.models.kinematic import tree_order
@@ -865,3 +866,38 @@ def test_reconstruction_term_rebuilds_real_windows_from_the_posteriors_noise_aft
         Config.from_toml("improved", ["loss.reconstruction=1.0", "model.noise=0"])
     with pytest.raises(ConfigError, match=r"loss.reconstruction_share must be within \[0, 1\], got 1.5"):
         Config.from_toml("improved", ["loss.reconstruction_share=1.5"])
+
+
+def test_spectrum_distance_is_the_scoreboards_npss():
+    clips, others = torch.randn(7, 100, 6, dtype=torch.float64), torch.randn(5, 100, 6, dtype=torch.float64)
+    others[..., :3] = others[..., :3].cumsum(dim=1)  # slow drifts on half of the dimensions: another spectrum
+    ours = losses.spectrum_distance(losses.power_spectrum(clips), losses.power_spectrum(others))
+    assert float(ours) == pytest.approx(quality.npss(clips.numpy(), others.numpy()), rel=1e-9)
+    assert float(ours) > 1.0
+    assert float(losses.spectrum_distance(losses.power_spectrum(clips), losses.power_spectrum(clips))) == 0.0
+
+
+def test_spectrum_term_holds_each_controls_rollouts_to_its_real_windows_after_any_seed(prepared):
+    config = Config.from_toml("improved", ["loss.spectrum=1.0", *SMALL])
+    trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    prior, future, control = trainer._real()
+
+    def spectrum(fake, controls=control):
+        return float(trainer._spectrum(fake, future, controls, control))
+
+    assert spectrum(future) == 0.0  # the real windows themselves
+    jitter = future + 0.3 * torch.randn_like(future)  # high frequencies the real windows lack
+    assert spectrum(jitter) > 0.05
+    doubled = trainer._metres(future).mul(2.0).flatten(2).sub(trainer.mean).div(trainer.std)
+    assert spectrum(doubled) < 1e-4  # the spectrum's shape, not its power
+    unknown = torch.zeros_like(control)  # a control none of the batch's real windows has: left out
+    assert spectrum(jitter, unknown) == 0.0
+    one = control[:1].expand_as(control)  # every rollout of the first window's control
+    alone = (control == control[:1]).all(dim=1)
+    expected = losses.spectrum_distance(
+        losses.power_spectrum(trainer._metres(jitter).flatten(2)),
+        losses.power_spectrum(trainer._metres(future[alone]).flatten(2)),
+    )
+    assert spectrum(jitter, one) == pytest.approx(float(expected), rel=1e-5)
+    assert trainer.generator_step(0, False)["generator/spectrum"] > 0.0
+    _refused_off_the_rollout_trainer_and_when_negative("spectrum")

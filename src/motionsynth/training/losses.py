@@ -108,6 +108,24 @@ def diversity_loss(
     return -(outputs / noises).clamp(max=bound).mean()
 
 
+def power_spectrum(clips: torch.Tensor) -> torch.Tensor:
+    """(N, T, D) -> (F, D): the mean power over clips of each dimension, its mean removed
+    (evaluation/quality.py's ``power_spectrum``, differentiably)."""
+    x = clips - clips.mean(dim=1, keepdim=True)
+    return torch.fft.rfft(x, dim=1).abs().square().mean(dim=0)
+
+
+def spectrum_distance(generated: torch.Tensor, real: torch.Tensor) -> torch.Tensor:
+    """The scoreboard's NPSS (LaFAN1's power-spectrum distance, evaluation/quality.py ``npss``)
+    between power spectra (F, D) as ``power_spectrum`` gives them: per dimension the earth
+    mover's distance between the normalised cumulative spectra, weighted by the real power."""
+    check_shape("generated", generated, tuple(real.shape))
+    g = generated / generated.sum(dim=0, keepdim=True).clamp_min(1e-12)
+    r = real / real.sum(dim=0, keepdim=True).clamp_min(1e-12)
+    emd = (g.cumsum(dim=0) - r.cumsum(dim=0)).abs().sum(dim=0)
+    return (emd * real.sum(dim=0) / real.sum().clamp_min(1e-12)).sum()
+
+
 def classification_loss(logits: torch.Tensor, control: torch.Tensor, fields: Mapping[str, slice]) -> torch.Tensor:
     """Eq. 11: cross-entropy of the control label, summed over the control vector's fields."""
     check_shape("logits", logits, tuple(control.shape))

@@ -279,6 +279,22 @@ class RolloutTrainer(AdversarialTrainer):
             reference = sliding(prior[judged], real[judged])
         return (sliding(seeds[judged], fake[judged]) - reference).clamp_min(0).mean()
 
+    def _spectrum(self, fake, future, control, real_control) -> torch.Tensor:
+        """``loss.spectrum``'s term: for each control of the batch's rollouts, the scoreboard's
+        NPSS between the power spectrum of its rollouts, in metres, and that of the batch's real
+        windows of that control, averaged over the controls. Rollouts from replayed seeds count
+        too: they stand for motion that has run for several chunks, where a 30 s rollout's
+        spectrum drifts. A control none of the real windows has is left out; 0 when none is left."""
+        generated = self._metres(fake).flatten(2)
+        real = self._metres(future[:, : fake.shape[1]]).flatten(2)
+        distances = []
+        for key in control.unique(dim=0):
+            mine, theirs = (control == key).all(dim=1), (real_control == key).all(dim=1)
+            if theirs.any():
+                spectra = losses.power_spectrum(generated[mine]), losses.power_spectrum(real[theirs])
+                distances.append(losses.spectrum_distance(*spectra))
+        return torch.stack(distances).mean() if distances else fake.new_zeros(())
+
     @staticmethod
     def _fresh(prior: torch.Tensor, seeds: torch.Tensor) -> torch.Tensor:
         """(B,) whether each rollout's seed is the real one (not replayed by ``_seeds``)."""
@@ -352,6 +368,9 @@ class RolloutTrainer(AdversarialTrainer):
                 if w.contact:
                     terms["contact"] = self._contact(prior, future, seeds, fake, real_control, control)
                     weights["contact"] = w.contact
+                if w.spectrum:
+                    terms["spectrum"] = self._spectrum(fake, future, control, real_control)
+                    weights["spectrum"] = w.spectrum
                 if w.twin:
                     terms["twin"] = -losses.classification_loss(twin(chunks), labels, self.fields)
                     weights["twin"] = w.twin
