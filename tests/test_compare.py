@@ -18,7 +18,7 @@ REPO = Path(__file__).resolve().parents[1]
 ROLLOUT_KEYS = {
     "bone_error_1_5s", "bone_error_25_30s", "bone_error_max_per_second", "acceleration_25_30s_over_real",
     "energy_25_30s_over_real", "foot_skating", "foot_skating_over_real", "npss_0_5s", "npss_25_30s",
-    "npss_late_over_early", "seam_jump_over_real_step", "chunk_locked_share", "chunk_locked_over_real", "frozen",
+    "npss_late_over_early", "npss_late_over_early_90", "seam_jump_over_real_step", "chunk_locked_share", "chunk_locked_over_real", "frozen",
     "bend_share_20_30s", "lean_share_20_30s",
     "exploding",
 }  # fmt: skip
@@ -61,6 +61,8 @@ def test_every_model_is_measured_on_the_same_held_out_subjects(board):
         for action, r in scores["rollouts"].items():
             assert ROLLOUT_KEYS <= set(r), (name, action)
             assert 0.0 <= r["bend_share_20_30s"] <= 1.0 and 0.0 <= r["lean_share_20_30s"] <= 1.0
+            low, high = r["npss_late_over_early_90"]
+            assert 0.0 < low < high, (name, action)  # the bootstrap's spread over the rollouts
     real = data["real"]  # lifts bend to the floor, walks never do
     assert real["lift"]["bend_share"] > max(real["knock"]["bend_share"], real["walk"]["bend_share"])
     assert real["walk"]["bend_share"] == real["walk"]["lean_share"] == 0.0
@@ -76,6 +78,9 @@ def test_report_and_pictures_are_written(board):
     text = (out / "scoreboard.md").read_text()
     for name in data["models"]:
         assert f"| {name} |" in text
+    lift = data["models"]["improved"]["rollouts"]["lift"]
+    low, high = lift["npss_late_over_early_90"]
+    assert f"{lift['npss_late_over_early']:.2f}" in text and f"({low:.2f}-{high:.2f})" in text
     assert "SYNTHETIC" in text and "floor" in text
     for action, picture in data["pictures"].items():
         assert (out / picture).stat().st_size > 10_000, action
@@ -87,7 +92,7 @@ def test_a_folder_measured_before_a_measure_existed_still_gets_its_report(board,
     _, data, _ = board
     old = json.loads(json.dumps(data))
     for r in old["models"]["paper"]["rollouts"].values():
-        del r["bend_share_20_30s"], r["lean_share_20_30s"]  # scores.json of an older version
+        del r["bend_share_20_30s"], r["lean_share_20_30s"], r["npss_late_over_early_90"]  # an older version's
     for real in old["real"].values():
         del real["bend_share"], real["lean_share"]
     text = write_markdown(tmp_path / "scoreboard.md", old).read_text()

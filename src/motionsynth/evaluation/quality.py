@@ -89,11 +89,25 @@ def skating_ratio(
     return float(np.mean(contact & moving))
 
 
-def power_spectrum(clips: np.ndarray) -> np.ndarray:
-    """(N, T, D) -> (F, D) mean power over clips of each dimension (DC removed)."""
+def clip_spectra(clips: np.ndarray) -> np.ndarray:
+    """(N, T, D) -> (N, F, D): each clip's power per dimension (its mean removed)."""
     x = np.asarray(clips, np.float64)
     x = x - x.mean(axis=1, keepdims=True)
-    return (np.abs(np.fft.rfft(x, axis=1)) ** 2).mean(axis=0)
+    return np.abs(np.fft.rfft(x, axis=1)) ** 2
+
+
+def power_spectrum(clips: np.ndarray) -> np.ndarray:
+    """(N, T, D) -> (F, D) mean power over clips of each dimension (DC removed)."""
+    return clip_spectra(clips).mean(axis=0)
+
+
+def spectrum_distance(generated: np.ndarray, real: np.ndarray) -> float:
+    """NPSS between two mean power spectra (F, D) as ``power_spectrum`` gives them."""
+    g_norm = generated / np.maximum(generated.sum(axis=0, keepdims=True), 1e-12)
+    r_norm = real / np.maximum(real.sum(axis=0, keepdims=True), 1e-12)
+    emd = np.abs(np.cumsum(g_norm, axis=0) - np.cumsum(r_norm, axis=0)).sum(axis=0)  # (D,)
+    weights = real.sum(axis=0) / max(real.sum(), 1e-12)
+    return float((emd * weights).sum())
 
 
 def npss(generated: np.ndarray, real: np.ndarray) -> float:
@@ -101,12 +115,30 @@ def npss(generated: np.ndarray, real: np.ndarray) -> float:
     (N, T, D) of the same length: per dimension the earth mover's distance between the
     normalised cumulative power spectra, averaged with weights of the real power. Set-level
     mean spectra, so no frame alignment is needed. 0 = the same spectrum."""
-    g, r = power_spectrum(generated), power_spectrum(real)
-    g_norm = g / np.maximum(g.sum(axis=0, keepdims=True), 1e-12)
-    r_norm = r / np.maximum(r.sum(axis=0, keepdims=True), 1e-12)
-    emd = np.abs(np.cumsum(g_norm, axis=0) - np.cumsum(r_norm, axis=0)).sum(axis=0)  # (D,)
-    weights = r.sum(axis=0) / max(r.sum(), 1e-12)
-    return float((emd * weights).sum())
+    return spectrum_distance(power_spectrum(generated), power_spectrum(real))
+
+
+def npss_ratio_interval(
+    early: np.ndarray, late: np.ndarray, real: np.ndarray, rollouts: int, rounds: int = 1000, seed: int = 0
+) -> tuple[float, float]:
+    """The 5th and 95th percentiles of NPSS(late) / NPSS(early) against ``real`` (N, T, D) when
+    the ``rollouts`` rollouts the clips come from are drawn again with replacement (a
+    bootstrap): how far the ratio of one set of rollouts could move by the luck of its draw.
+    ``early`` and ``late`` are ``segments``' clips, rollout ``i``'s at rows i, i + rollouts, ..."""
+    reference = power_spectrum(real)
+    early, late = clip_spectra(early), clip_spectra(late)
+    random = np.random.default_rng(seed)
+
+    def drawn(spectra, pick):  # the NPSS of the segments of the rollouts drawn
+        rows = (pick[None, :] + rollouts * np.arange(len(spectra) // rollouts)[:, None]).ravel()
+        return spectrum_distance(spectra[rows].mean(axis=0), reference)
+
+    ratios = []
+    for _ in range(rounds):
+        pick = random.integers(0, rollouts, rollouts)
+        ratios.append(drawn(late, pick) / max(drawn(early, pick), 1e-12))
+    low, high = np.percentile(ratios, [5, 95])
+    return float(low), float(high)
 
 
 def segments(positions: np.ndarray, start: int, stop: int, length: int) -> np.ndarray:

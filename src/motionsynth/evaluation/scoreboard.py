@@ -149,10 +149,10 @@ def rollout_measures(
     window = prepared.windows.shape[1] - c.prior
     ground = quality.seed_ground(seed_part, skeleton)
     real_segments = flat(prepared.windows[index, c.prior :])
-    npss_early = quality.npss(flat(quality.segments(positions, c.prior, 5 * second, window)), real_segments)
-    npss_late = quality.npss(
-        flat(quality.segments(positions, positions.shape[1] - 5 * second, positions.shape[1], window)), real_segments
-    )
+    early_segments = flat(quality.segments(positions, c.prior, 5 * second, window))
+    late_segments = flat(quality.segments(positions, positions.shape[1] - 5 * second, positions.shape[1], window))
+    npss_early, npss_late = quality.npss(early_segments, real_segments), quality.npss(late_segments, real_segments)
+    npss_interval = quality.npss_ratio_interval(early_segments, late_segments, real_segments, len(seeds))
     late_energy = quality.energy(late, fps)
     skating = quality.skating_ratio(positions[:, c.prior :], fps, skeleton, ground)
     last = 10 * second  # the last 10 s, in windows as long as a real continuation
@@ -179,6 +179,7 @@ def rollout_measures(
         "npss_0_5s": npss_early,
         "npss_25_30s": npss_late,
         "npss_late_over_early": npss_late / max(npss_early, 1e-12),
+        "npss_late_over_early_90": list(npss_interval),
         "seam_jump_over_real_step": quality.seam_ratio(positions, c.prior, c.future, real["median_frame_step_m"]),
         "chunk_locked_share": locked,
         "chunk_locked_over_real": None if locked is None else locked / max(real["chunk_locked_share"], 1e-12),

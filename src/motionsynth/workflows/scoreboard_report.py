@@ -119,6 +119,16 @@ def _set_row(name: str, scores: dict) -> list[str]:
     return [name, f"{scores['iterations']} it / {scores['training_seconds']:.0f} s", fid, *cells]
 
 
+def _rollout_cell(r: dict, key: str, test, fmt: str) -> str:
+    """One rollout measure with its target's mark, and the bootstrap interval where it has one
+    (``<key>_90``); "-" for None or a measure an older version did not record."""
+    if r.get(key) is None:
+        return "-"
+    interval = r.get(f"{key}_90")
+    spread = "" if interval is None else " ({})".format("-".join(fmt.format(v) for v in interval))
+    return fmt.format(r[key]) + _mark(test, r[key]) + spread
+
+
 def write_markdown(path: Path, board: dict) -> Path:
     models = board["models"]
     lines = [
@@ -164,12 +174,7 @@ def write_markdown(path: Path, board: dict) -> Path:
                   "|" + "---|" * (3 + len(ROLLOUT_COLUMNS))]  # fmt: skip
         for name, s in models.items():
             r = s["rollouts"][action]
-            cells = [
-                "-"
-                if r.get(k) is None
-                else fmt.format(r[k]) + _mark(test, r[k])  # None or measured by an older version
-                for k, _, test, fmt in ROLLOUT_COLUMNS
-            ]
+            cells = [_rollout_cell(r, k, test, fmt) for k, _, test, fmt in ROLLOUT_COLUMNS]
             lines.append(f"| {name} | " + " | ".join(cells) + f" | {r['frozen']} | {r['exploding']} |")
         real = board["real"][action]
         lines += ["", f"Real {action}: acceleration {real['acceleration_m_per_s2']:.2f} m/s², energy "
