@@ -743,7 +743,7 @@ def _glide(trainer, future, metres_per_frame):
     """``future`` with every joint gliding forward ``metres_per_frame`` a frame, as normalised frames."""
     slid = trainer._metres(future).clone()
     slid[..., 0] += metres_per_frame * torch.arange(future.shape[1], dtype=future.dtype)[:, None]
-    return (slid.flatten(2) - trainer.mean) / trainer.std
+    return trainer._normalised(slid)
 
 
 def test_contact_term_counts_only_ground_sliding_beyond_the_real_windows_after_real_seeds(prepared):
@@ -757,7 +757,7 @@ def test_contact_term_counts_only_ground_sliding_beyond_the_real_windows_after_r
     assert share > 0.2 and gliding > 0.5 * 2.0 * share  # about 2 cm on every step a foot is down
     lifted = trainer._metres(_glide(trainer, future, 0.02))
     lifted[..., 2] += 1.0  # the same glide a metre up in the air: no foot on the ground
-    assert float(contact(prior, future, prior, (lifted.flatten(2) - trainer.mean) / trainer.std)) == 0.0
+    assert float(contact(prior, future, prior, trainer._normalised(lifted))) == 0.0
     replayed = prior + 1.0  # seeds from earlier rollouts: no real window to compare with
     assert float(contact(prior, future, replayed, _glide(trainer, future, 0.02))) == 0.0
     assert "generator/contact" in trainer.generator_step(0, False)
@@ -888,7 +888,7 @@ def test_spectrum_term_holds_each_controls_rollouts_to_its_real_windows_after_an
     assert spectrum(future) == 0.0  # the real windows themselves
     jitter = future + 0.3 * torch.randn_like(future)  # high frequencies the real windows lack
     assert spectrum(jitter) > 0.05
-    doubled = trainer._metres(future).mul(2.0).flatten(2).sub(trainer.mean).div(trainer.std)
+    doubled = trainer._normalised(trainer._metres(future) * 2.0)
     assert spectrum(doubled) < 1e-4  # the spectrum's shape, not its power
     unknown = torch.zeros_like(control)  # a control none of the batch's real windows has: left out
     assert spectrum(jitter, unknown) == 0.0

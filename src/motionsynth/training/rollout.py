@@ -89,7 +89,7 @@ class RolloutTrainer(AdversarialTrainer):
         """Left/right mirror of normalised (B, T, C) canonical motion: y -> -y, joints swapped."""
         metres = self._metres(frames)
         metres = metres[:, :, self.mirror_order] * torch.tensor([1.0, -1.0, 1.0], device=frames.device)
-        return (metres.flatten(2) - self.mean) / self.std
+        return self._normalised(metres)
 
     def _real(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         prior, future, control = self._batch()

@@ -172,6 +172,10 @@ class AdversarialTrainer(Trainer):
         """(B, T, C) normalised -> (B, T, J, 3) metres, differentiably."""
         return (normalised * self.std + self.mean).view(*normalised.shape[:2], -1, 3)
 
+    def _normalised(self, metres: torch.Tensor) -> torch.Tensor:
+        """(B, T, J, 3) metres -> (B, T, C) normalised: ``_metres``' inverse."""
+        return (metres.flatten(2) - self.mean) / self.std
+
     def critic_step(self, iteration: int, norms: bool) -> dict:
         """Alg. 1 lines 4-13. Real and fake motions are scored in one pass; the interpolates
         in a second pass through the unwrapped critic, so the double backward of the penalty
