@@ -605,6 +605,45 @@ def test_replay_from_keeps_real_seeds_until_its_share_of_training(prepared):
         Config.from_toml("improved", ["train.replay_from=1.5"])
 
 
+def test_replay_critic_judges_the_rollouts_from_replayed_seeds_and_the_critic_the_rest(prepared):
+    config = Config.from_toml("improved", ["train.replay_critic=true", "train.replay=1.0", *SMALL])
+    trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    critics = ("critic", "replay_critic")
+
+    def weights():
+        return {n: torch.cat([p.detach().flatten() for p in trainer.networks[n].parameters()]) for n in critics}
+
+    def moved(before):
+        after = weights()
+        return {n for n in critics if not torch.equal(before[n], after[n])}
+
+    before = weights()
+    out = trainer.critic_step(0, False)  # no earlier rollouts yet: every seed is real
+    assert moved(before) == {"critic"} and "replay_critic/loss" not in out
+    prior, future, control = trainer._real()
+    trainer._remember(future, control)  # every seed from now on is replayed (train.replay = 1)
+    before = weights()
+    out = trainer.critic_step(1, False)
+    assert moved(before) == {"replay_critic"} and "critic/loss" not in out
+    half = torch.arange(len(prior)) < len(prior) // 2  # the first half of the seeds replayed
+    seeds = torch.where(half[:, None, None], prior.roll(1, dims=0), prior)
+    judges = dict(trainer._judges(prior, seeds))
+    assert torch.equal(judges["critic"], ~half) and torch.equal(judges["replay_critic"], half)
+    sequence = torch.cat([seeds, future], 1)
+    with torch.no_grad():
+        scores = torch.where(
+            half, trainer.networks["replay_critic"](sequence, control), trainer.networks["critic"](sequence, control)
+        )
+        adversarial = float(trainer._adversarial(prior, seeds, future, control))
+        one_critic = -float(trainer.networks["critic"](sequence, control).mean())
+    assert adversarial == pytest.approx(-float(scores.mean()), rel=1e-5)
+    assert adversarial != pytest.approx(one_critic, rel=1e-3)
+    with pytest.raises(ConfigError, match="train.replay_critic judges the rollouts from replayed seeds"):
+        Config.from_toml("improved", ["train.replay_critic=true", "train.replay=0.0"])
+    plain = _session(Config.from_toml("improved", SMALL), prepared, Context(0, 1, torch.device("cpu"))).trainer
+    assert "replay_critic" not in plain.networks and [n for n, _ in plain._judges(prior, seeds)] == ["critic"]
+
+
 def test_blend_every_seam_judges_the_seams_between_chunks_too(prepared):
     def blend(seams):
         config = Config.from_toml("improved", [f"loss.blend_seams='{seams}'", "loss.blend_form='velocity'", *SMALL])

@@ -102,6 +102,9 @@ class TrainConfig:
     rollout_chunks: int = 4  # rollout: generator calls per training sequence (25 + 4 x 25 = 125 frames)
     replay: float = 0.5  # rollout: share of generator seeds taken from the generator's own earlier rollouts
     replay_from: float = 0.0  # rollout: no seed is replayed before this share of training (iterations or max_seconds)
+    replay_critic: bool = (
+        False  # rollout: a second critic judges the rollouts from replayed seeds, the first those from real ones
+    )
     mirror: float = 0.5  # rollout: share of real training sequences mirrored left/right
     balance: float = 0.0  # draw pairs of class c (data.control's first label) ~ count(c) ** -balance: 0 as in the data, 1 every class equally
 
@@ -211,6 +214,11 @@ class Config:
                 f"loss.classification_over = {self.loss.classification_over!r} applies to train.algorithm "
                 f"'rollout' only (the chunks of its rollouts), not model.kind {m.kind!r} with train.algorithm "
                 f"{t.algorithm!r}"
+            )
+        if t.replay_critic and not (self.rollout_training and t.replay > 0):
+            raise ConfigError(
+                "train.replay_critic judges the rollouts from replayed seeds: it needs train.algorithm 'rollout' "
+                f"and train.replay > 0, got train.algorithm {t.algorithm!r} and train.replay {t.replay}"
             )
         if self.loss.diversity and not m.noise:
             raise ConfigError("loss.diversity needs the generator's noise input (model.noise > 0): it asks "

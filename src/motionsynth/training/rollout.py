@@ -11,6 +11,9 @@ Differences from Algorithm 1 (training/trainers.py, kept as the paper's):
   earlier rollouts: the critic then judges motion that has already run for several chunks,
   which is where long rollouts drift (exposure bias; acLSTM and MotionVAE train on their
   own outputs for the same reason);
+- with ``train.replay_critic``, a second critic judges the rollouts from replayed seeds and the
+  first only those from real seeds, so the one that judges the short horizon after a real seed
+  spends nothing on telling generated seeds from real ones;
 - real sequences are mirrored left/right with probability ``train.mirror``;
 - the classifier (Eq. 11) is applied to every 25-frame chunk;
 - the blend term (Eq. 10) can judge every seam of the rollout (``loss.blend_seams``).
@@ -77,6 +80,8 @@ class RolloutTrainer(AdversarialTrainer):
         )
         if config.loss.twin:  # TAC-GAN (Gong et al., NeurIPS 2019): learns the generated chunks' labels
             self._add("twin", ControlClassifier(config.model), t.lr, (t.beta1, t.beta2))
+        if t.replay_critic:  # the rollouts from replayed seeds get a critic of their own
+            self._add("replay_critic", SequenceCritic(config.model), t.lr, (t.beta1, t.beta2))
         if config.loss.reconstruction:  # BicycleGAN's cVAE-GAN: the encoder of the real window's noise
             self._add("posterior", PosteriorEncoder(config.model, t.rollout_chunks), t.lr, (t.beta1, t.beta2))
         self.mirror_order = torch.as_tensor(list(mirror), device=context.device)
@@ -173,23 +178,49 @@ class RolloutTrainer(AdversarialTrainer):
         with torch.no_grad():
             fake = self._rollout(self.rollout, seeds, control)
         real, generated = torch.cat([prior, future], 1), torch.cat([seeds, fake], 1)
-        # one pass over real and generated sequences (one forward per backward under DDP)
-        sets = torch.arange(2, device=prior.device).repeat_interleave(len(prior))  # real, generated
-        scores = self.wrapped["critic"](torch.cat([real, generated]), torch.cat([real_control, control]), sets)
-        real_scores, fake_scores = scores.split(len(prior))
-        # interpolate between pairs of the same label: a generated sequence and a real one of its control
-        epsilon = torch.rand(len(prior), generator=self.random).to(prior.device)
-        same = (control == real_control).all(dim=1)
-        mixed = losses.interpolate(real, generated, torch.where(same, epsilon, torch.zeros_like(epsilon)))
-        penalty = _finite(
-            losses.gradient_penalty(lambda m: self.networks["critic"](m, control), mixed),
-            "gradient penalty",
-            iteration,
-        )
-        out = self._critic_update(real_scores, fake_scores, penalty, iteration, norms)
+        out = {}
+        for name, rows in self._judges(prior, seeds):
+            out.update(
+                self._judge(name, real[rows], generated[rows], real_control[rows], control[rows], iteration, norms)
+            )
         if self.config.loss.twin:
             out.update(self._twin_update(fake, control, iteration, norms))
         return out
+
+    def _judges(self, prior: torch.Tensor, seeds: torch.Tensor) -> list[tuple[str, torch.Tensor]]:
+        """Which critic judges which rows of the batch: ``critic`` all of them, or (with
+        ``train.replay_critic``) the rows from real seeds, and ``replay_critic`` the rows from
+        replayed ones; a critic with no rows is left out."""
+        if not self.config.train.replay_critic:
+            return [("critic", torch.ones(len(prior), dtype=torch.bool, device=prior.device))]
+        fresh = self._fresh(prior, seeds)
+        return [(name, rows) for name, rows in (("critic", fresh), ("replay_critic", ~fresh)) if rows.any()]
+
+    def _judge(self, name, real, generated, real_control, control, iteration: int, norms: bool) -> dict:
+        """One step of critic ``name`` on real sequences and generated ones (B each)."""
+        # one pass over real and generated sequences (one forward per backward under DDP)
+        sets = torch.arange(2, device=real.device).repeat_interleave(len(real))  # real, generated
+        scores = self.wrapped[name](torch.cat([real, generated]), torch.cat([real_control, control]), sets)
+        real_scores, fake_scores = scores.split(len(real))
+        # interpolate between pairs of the same label: a generated sequence and a real one of its control
+        epsilon = torch.rand(len(real), generator=self.random).to(real.device)
+        same = (control == real_control).all(dim=1)
+        mixed = losses.interpolate(real, generated, torch.where(same, epsilon, torch.zeros_like(epsilon)))
+        penalty = _finite(
+            losses.gradient_penalty(lambda m: self.networks[name](m, control), mixed),
+            f"{name} gradient penalty",
+            iteration,
+        )
+        return self._critic_update(real_scores, fake_scores, penalty, iteration, norms, name)
+
+    def _adversarial(self, prior: torch.Tensor, seeds: torch.Tensor, fake: torch.Tensor, control) -> torch.Tensor:
+        """Eq. 8's first term over the whole batch, each rollout scored by the critic that judges
+        its rows (``_judges``)."""
+        sequence = torch.cat([seeds, fake], 1)
+        scores = sequence.new_zeros(len(sequence))
+        for name, rows in self._judges(prior, seeds):
+            scores = scores.index_put((rows,), self.networks[name](sequence[rows], control[rows]))
+        return losses.generator_adversarial_loss(scores)
 
     def _twin_update(self, fake: torch.Tensor, control: torch.Tensor, iteration: int, norms: bool) -> dict:
         """``loss.twin``: one Adam step of the twin classifier on the critic step's generated
@@ -328,8 +359,9 @@ class RolloutTrainer(AdversarialTrainer):
 
     def generator_step(self, iteration: int, norms: bool) -> dict:
         w, t = self.config.loss, self.config.train
-        critic, classifier, twin = self.networks["critic"], self.networks["classifier"], self.networks.get("twin")
-        frozen = [n for n in (critic, classifier, twin) if n is not None]
+        classifier, twin = self.networks["classifier"], self.networks.get("twin")
+        judges = [self.networks[name] for name in ("critic", "replay_critic") if name in self.networks]
+        frozen = [n for n in (*judges, classifier, twin) if n is not None]
         for network in frozen:
             _frozen(network, True)
         generator = self.networks["generator"]
@@ -357,7 +389,7 @@ class RolloutTrainer(AdversarialTrainer):
                     target, judged = labels, losses.classification_loss
                 classification = judged(self._scoped(classifier(chunks)), self._scoped(target), self.fields)
                 terms = {
-                    "adversarial": losses.generator_adversarial_loss(critic(torch.cat([seeds, fake], 1), control)),
+                    "adversarial": self._adversarial(prior, seeds, fake, control),
                     "blend": self._blend(seeds, fake, unramped),
                     "classification": classification,
                 }

@@ -189,23 +189,23 @@ class AdversarialTrainer(Trainer):
         penalty = _finite(losses.gradient_penalty(self.networks["critic"], mixed), "gradient penalty", iteration)
         return self._critic_update(real_scores, fake_scores, penalty, iteration, norms)
 
-    def _critic_update(self, real_scores, fake_scores, penalty, iteration: int, norms: bool) -> dict:
-        """Eq. 6 from the critic's scores and penalty, one Adam step; the logged values."""
+    def _critic_update(self, real_scores, fake_scores, penalty, iteration: int, norms: bool, name="critic") -> dict:
+        """Eq. 6 from the scores and penalty of critic ``name``, one Adam step; the logged values."""
         loss = _finite(
             losses.critic_loss(real_scores, fake_scores, penalty, self.config.loss.gradient_penalty),
-            "critic",
+            name,
             iteration,
         )
-        self.optimisers["critic"].zero_grad(set_to_none=True)
+        self.optimisers[name].zero_grad(set_to_none=True)
         loss.backward()
         out = {
-            "critic/loss": float(loss.detach()),
-            "critic/gradient_penalty": float(penalty.detach()),
-            "critic/wasserstein": float((real_scores.mean() - fake_scores.mean()).detach()),
+            f"{name}/loss": float(loss.detach()),
+            f"{name}/gradient_penalty": float(penalty.detach()),
+            f"{name}/wasserstein": float((real_scores.mean() - fake_scores.mean()).detach()),
         }
         if norms:
-            out["grad_norm/critic"] = _gradient_norm(self.networks["critic"])
-        self.optimisers["critic"].step()
+            out[f"grad_norm/{name}"] = _gradient_norm(self.networks[name])
+        self.optimisers[name].step()
         return out
 
     def classifier_step(self, iteration: int, norms: bool) -> dict:
