@@ -102,9 +102,7 @@ class TrainConfig:
     rollout_chunks: int = 4  # rollout: generator calls per training sequence (25 + 4 x 25 = 125 frames)
     replay: float = 0.5  # rollout: share of generator seeds taken from the generator's own earlier rollouts
     replay_from: float = 0.0  # rollout: no seed is replayed before this share of training (iterations or max_seconds)
-    replay_critic: bool = (
-        False  # rollout: a second critic judges the rollouts from replayed seeds, the first those from real ones
-    )
+    replay_critic: bool = False  # rollout: a second critic for the rollouts from replayed seeds
     mirror: float = 0.5  # rollout: share of real training sequences mirrored left/right
     balance: float = 0.0  # draw pairs of class c (data.control's first label) ~ count(c) ** -balance: 0 as in the data, 1 every class equally
 
