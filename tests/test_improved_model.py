@@ -623,8 +623,10 @@ def test_replay_critic_judges_the_rollouts_from_replayed_seeds_and_the_critic_th
     prior, future, control = trainer._real()
     trainer._remember(future, control)  # every seed from now on is replayed (train.replay = 1)
     before = weights()
+    trainer.optimisers["critic"].zero_grad(set_to_none=True)
     out = trainer.critic_step(1, False)
     assert moved(before) == {"replay_critic"} and "critic/loss" not in out
+    assert all(p.grad is None for p in trainer.networks["critic"].parameters())  # not even scored
     half = torch.arange(len(prior)) < len(prior) // 2  # the first half of the seeds replayed
     seeds = torch.where(half[:, None, None], prior.roll(1, dims=0), prior)
     judges = dict(trainer._judges(prior, seeds))
