@@ -64,14 +64,18 @@ def test_npss_ratio_interval_spreads_over_the_draw_of_rollouts_and_sees_a_drift(
         phase = random.uniform(0, 6.3, (n, 1, 2))
         return np.sin(2 * np.pi * hz * t[None, :, None] + phase) + 0.05 * random.standard_normal((n, 100, 2))
 
+    def interval(early, late, real, rollouts, **options):  # from clips, as the scoreboard's spectra
+        spectra = quality.clip_spectra(early), quality.clip_spectra(late), quality.power_spectrum(real)
+        return quality.npss_ratio_interval(*spectra, rollouts, **options)
+
     real, early = waves(1.0, 200), waves(1.5, 16)
-    same = quality.npss_ratio_interval(early, waves(1.5, 16), real, 16)
+    same = interval(early, waves(1.5, 16), real, 16)
     assert same[0] < 1.0 < same[1]  # late as early: the ratio's interval holds 1
-    low, high = quality.npss_ratio_interval(early, waves(3.0, 16), real, 16)
+    low, high = interval(early, waves(3.0, 16), real, 16)
     assert 1.5 < low < high  # the late spectrum has drifted further from the real one
     two = np.concatenate([early, waves(1.5, 16)])  # two segments per rollout: rollout i at rows i and 16 + i
-    assert quality.npss_ratio_interval(two, np.concatenate([waves(3.0, 16)] * 2), real, 16)[0] > 1.5
-    assert quality.npss_ratio_interval(early, waves(3.0, 16), real, 16, seed=1) != (low, high)
+    assert interval(two, np.concatenate([waves(3.0, 16)] * 2), real, 16)[0] > 1.5
+    assert interval(early, waves(3.0, 16), real, 16, seed=1) != (low, high)
 
 
 def test_seam_ratio_is_one_for_constant_velocity_and_sees_a_jump():

@@ -119,14 +119,13 @@ def npss(generated: np.ndarray, real: np.ndarray) -> float:
 
 
 def npss_ratio_interval(
-    early: np.ndarray, late: np.ndarray, real: np.ndarray, rollouts: int, rounds: int = 1000, seed: int = 0
+    early: np.ndarray, late: np.ndarray, reference: np.ndarray, rollouts: int, rounds: int = 1000, seed: int = 0
 ) -> tuple[float, float]:
-    """The 5th and 95th percentiles of NPSS(late) / NPSS(early) against ``real`` (N, T, D) when
-    the ``rollouts`` rollouts the clips come from are drawn again with replacement (a
-    bootstrap): how far the ratio of one set of rollouts could move by the luck of its draw.
-    ``early`` and ``late`` are ``segments``' clips, rollout ``i``'s at rows i, i + rollouts, ..."""
-    reference = power_spectrum(real)
-    early, late = clip_spectra(early), clip_spectra(late)
+    """The 5th and 95th percentiles of NPSS(late) / NPSS(early) against the real spectrum
+    ``reference`` (``power_spectrum`` of the real clips) when the ``rollouts`` rollouts the
+    clips come from are drawn again with replacement (a bootstrap): how far the ratio of one
+    set of rollouts could move by the luck of its draw. ``early`` and ``late`` are the
+    ``clip_spectra`` of ``segments``' clips, rollout ``i``'s at rows i, i + rollouts, ..."""
     random = np.random.default_rng(seed)
 
     def drawn(spectra, pick):  # the NPSS of the segments of the rollouts drawn

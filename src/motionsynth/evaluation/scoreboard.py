@@ -148,11 +148,15 @@ def rollout_measures(
     late = positions[:, -5 * second :]
     window = prepared.windows.shape[1] - c.prior
     ground = quality.seed_ground(seed_part, skeleton)
-    real_segments = flat(prepared.windows[index, c.prior :])
-    early_segments = flat(quality.segments(positions, c.prior, 5 * second, window))
-    late_segments = flat(quality.segments(positions, positions.shape[1] - 5 * second, positions.shape[1], window))
-    npss_early, npss_late = quality.npss(early_segments, real_segments), quality.npss(late_segments, real_segments)
-    npss_interval = quality.npss_ratio_interval(early_segments, late_segments, real_segments, len(seeds))
+    # NPSS of the early and late segments against the real continuations, each spectrum once
+    real_spectrum = quality.power_spectrum(flat(prepared.windows[index, c.prior :]))
+    early_spectra = quality.clip_spectra(flat(quality.segments(positions, c.prior, 5 * second, window)))
+    late_spectra = quality.clip_spectra(
+        flat(quality.segments(positions, positions.shape[1] - 5 * second, positions.shape[1], window))
+    )
+    npss_early = quality.spectrum_distance(early_spectra.mean(axis=0), real_spectrum)
+    npss_late = quality.spectrum_distance(late_spectra.mean(axis=0), real_spectrum)
+    npss_interval = quality.npss_ratio_interval(early_spectra, late_spectra, real_spectrum, len(seeds))
     late_energy = quality.energy(late, fps)
     skating = quality.skating_ratio(positions[:, c.prior :], fps, skeleton, ground)
     last = 10 * second  # the last 10 s, in windows as long as a real continuation
