@@ -642,6 +642,8 @@ def test_replay_critic_judges_the_rollouts_from_replayed_seeds_and_the_critic_th
     assert adversarial != pytest.approx(one_critic, rel=1e-3)
     with pytest.raises(ConfigError, match="train.replay_critic judges the rollouts from replayed seeds"):
         Config.from_toml("improved", ["train.replay_critic=true", "train.replay=0.0"])
+    with pytest.raises(ConfigError, match="train.replay_critic .* got train.algorithm 'paper'"):
+        Config.from_toml("paper", ["train.replay_critic=true"])
     plain = _session(Config.from_toml("improved", SMALL), prepared, Context(0, 1, torch.device("cpu"))).trainer
     assert "replay_critic" not in plain.networks and [n for n, _ in plain._judges(prior, seeds)] == ["critic"]
 
