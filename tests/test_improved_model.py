@@ -588,10 +588,17 @@ def test_with_a_seam_ramp_the_blend_term_judges_the_decoders_own_first_frames(pr
     assert totals["generator/blend"] > 1000 * on_output  # the step judged the decoder's departures
 
 
-def test_replay_from_keeps_real_seeds_until_its_share_of_training(prepared):
+def test_replay_from_and_until_keep_real_seeds_outside_their_shares_of_training(prepared):
     config = Config.from_toml(
         "improved",
-        ["train.replay=1.0", "train.replay_from=0.5", "train.iterations=10", "train.max_seconds=100", *SMALL],
+        [
+            "train.replay=1.0",
+            "train.replay_from=0.5",
+            "train.replay_until=0.8",
+            "train.iterations=10",
+            "train.max_seconds=100",
+            *SMALL,
+        ],
     )
     trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
     prior, _, control = trainer._real()
@@ -599,10 +606,16 @@ def test_replay_from_keeps_real_seeds_until_its_share_of_training(prepared):
     trainer._remember(end.repeat(1, 4, 1), control)
     assert torch.equal(trainer._seeds(prior, control, 4)[0], prior)  # 40 % of the iterations, no time spent
     assert torch.equal(trainer._seeds(prior, control, 5)[0], end)  # half: every seed replayed
+    assert torch.equal(trainer._seeds(prior, control, 7)[0], end)
+    assert torch.equal(trainer._seeds(prior, control, 8)[0], prior)  # 80 %: real seeds to the end
     trainer.elapsed = 60.0  # 60 % of max_seconds: replayed, however few the iterations
     assert torch.equal(trainer._seeds(prior, control, 0)[0], end)
+    trainer.elapsed = 85.0
+    assert torch.equal(trainer._seeds(prior, control, 0)[0], prior)
     with pytest.raises(ConfigError, match="train.replay_from must be in"):
         Config.from_toml("improved", ["train.replay_from=1.5"])
+    with pytest.raises(ConfigError, match=r"train.replay_until \(0.5\) must be more than train.replay_from \(0.5\)"):
+        Config.from_toml("improved", ["train.replay_from=0.5", "train.replay_until=0.5"])
 
 
 def test_replay_critic_judges_the_rollouts_from_replayed_seeds_and_the_critic_the_rest(prepared):
@@ -646,6 +659,38 @@ def test_replay_critic_judges_the_rollouts_from_replayed_seeds_and_the_critic_th
         Config.from_toml("paper", ["train.replay_critic=true"])
     plain = _session(Config.from_toml("improved", SMALL), prepared, Context(0, 1, torch.device("cpu"))).trainer
     assert "replay_critic" not in plain.networks and [n for n, _ in plain._judges(prior, seeds)] == ["critic"]
+
+
+def test_critic_seed_frames_shows_the_critic_only_the_seeds_last_frames(prepared):
+    def trainer(*settings):
+        config = Config.from_toml("improved", [*settings, *SMALL])
+        return _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+
+    short, whole = trainer("train.critic_seed_frames=5"), trainer()
+    prior, future, control = short._real()
+    early, late = prior.clone(), prior.clone()
+    early[:, :-5] += 0.5  # the seed changed before its last 5 frames
+    late[:, -5:] += 0.5
+    with torch.no_grad():
+        for t in (short, whole):
+            t.networks["critic"].load_state_dict(short.networks["critic"].state_dict())
+
+        def score(t, seeds):
+            return float(t._adversarial(prior, seeds, future, control))
+
+        assert score(short, early) == score(short, prior) != score(short, late)
+        assert score(whole, early) != score(whole, prior)
+    lengths = []
+    hook = short.networks["critic"].register_forward_pre_hook(lambda _, args: lengths.append(args[0].shape[1]))
+    short.critic_step(0, False)
+    hook.remove()
+    assert lengths and set(lengths) == {5 + future.shape[1]}
+    with pytest.raises(ConfigError, match=r"train.critic_seed_frames \(26\) .* at most model.prior \(25\)"):
+        Config.from_toml("improved", ["train.critic_seed_frames=26"])
+    with pytest.raises(ConfigError, match="train.critic_seed_frames .* got train.algorithm 'paper'"):
+        Config.from_toml("paper", ["train.critic_seed_frames=5"])
+    with pytest.raises(ConfigError, match="train.critic_seed_frames must be -1"):
+        Config.from_toml("improved", ["train.critic_seed_frames=-2"])
 
 
 def test_blend_every_seam_judges_the_seams_between_chunks_too(prepared):

@@ -102,7 +102,9 @@ class TrainConfig:
     rollout_chunks: int = 4  # rollout: generator calls per training sequence (25 + 4 x 25 = 125 frames)
     replay: float = 0.5  # rollout: share of generator seeds taken from the generator's own earlier rollouts
     replay_from: float = 0.0  # rollout: no seed is replayed before this share of training (iterations or max_seconds)
+    replay_until: float = 1.0  # rollout: nor from this share on: the end of the training sees real seeds only
     replay_critic: bool = False  # rollout: a second critic for the rollouts from replayed seeds
+    critic_seed_frames: int = -1  # rollout: the seed's last frames the critic sees before the rollout; -1 = all
     mirror: float = 0.5  # rollout: share of real training sequences mirrored left/right
     balance: float = 0.0  # draw pairs of class c (data.control's first label) ~ count(c) ** -balance: 0 as in the data, 1 every class equally
 
@@ -129,12 +131,20 @@ class TrainConfig:
             raise ConfigError(f"train.algorithm must be 'paper' or 'rollout', got {self.algorithm!r}")
         if self.max_seconds < 0 or self.rollout_chunks < 1:
             raise ConfigError("train.max_seconds must not be negative and train.rollout_chunks must be at least 1")
-        for name in ("replay", "replay_from", "mirror", "balance"):
+        for name in ("replay", "replay_from", "replay_until", "mirror", "balance"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ConfigError(f"train.{name} must be in [0, 1], got {getattr(self, name)}")
         for name in ("beta1", "beta2"):
             if not 0.0 <= getattr(self, name) < 1.0:
                 raise ConfigError(f"train.{name} (Adam) must be in [0, 1), got {getattr(self, name)}")
+        if self.replay_until <= self.replay_from:
+            raise ConfigError(
+                f"train.replay_until ({self.replay_until}) must be more than train.replay_from ({self.replay_from})"
+            )
+        if self.critic_seed_frames < -1:
+            raise ConfigError(
+                f"train.critic_seed_frames must be -1 (the whole seed) or more, got {self.critic_seed_frames}"
+            )
         if self.threads < 0:
             raise ConfigError(f"train.threads must be 0 (torch's default) or more, got {self.threads}")
         if self.device not in ("auto", "cpu", "cuda", "mps") and not re.fullmatch(r"cuda:\d+", self.device):
@@ -217,6 +227,12 @@ class Config:
             raise ConfigError(
                 "train.replay_critic judges the rollouts from replayed seeds: it needs train.algorithm 'rollout' "
                 f"and train.replay > 0, got train.algorithm {t.algorithm!r} and train.replay {t.replay}"
+            )
+        if t.critic_seed_frames != -1 and not (self.rollout_training and t.critic_seed_frames <= m.prior):
+            raise ConfigError(
+                f"train.critic_seed_frames ({t.critic_seed_frames}) is the part of the seed the rollout trainer's critic "
+                f"sees: it needs train.algorithm 'rollout' and at most model.prior ({m.prior}) frames, got "
+                f"train.algorithm {t.algorithm!r}"
             )
         if self.loss.diversity and not m.noise:
             raise ConfigError("loss.diversity needs the generator's noise input (model.noise > 0): it asks "

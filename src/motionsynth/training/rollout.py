@@ -14,6 +14,8 @@ Differences from Algorithm 1 (training/trainers.py, kept as the paper's):
 - with ``train.replay_critic``, a second critic judges the rollouts from replayed seeds and the
   first only those from real seeds, so the one that judges the short horizon after a real seed
   spends nothing on telling generated seeds from real ones;
+- with ``train.critic_seed_frames``, the critic sees only the seed's last frames before the
+  rollout, so a replayed seed, which it could tell from a real one, does not decide its score;
 - real sequences are mirrored left/right with probability ``train.mirror``;
 - the classifier (Eq. 11) is applied to every 25-frame chunk;
 - the blend term (Eq. 10) can judge every seam of the rollout (``loss.blend_seams``).
@@ -108,11 +110,11 @@ class RolloutTrainer(AdversarialTrainer):
 
     def _replaying(self, iteration: int) -> bool:
         """Whether seeds are replayed at ``iteration`` (0-based): from ``train.replay_from`` of
-        the training on, the share of ``train.iterations`` done or of ``train.max_seconds``
-        spent, whichever is further."""
+        the training to ``train.replay_until``, the share of ``train.iterations`` done or of
+        ``train.max_seconds`` spent, whichever is further."""
         t = self.config.train
         done = max(iteration / t.iterations, self.elapsed / t.max_seconds if t.max_seconds else 0.0)
-        return t.replay > 0 and done >= t.replay_from
+        return t.replay > 0 and t.replay_from <= done < t.replay_until
 
     def _seeds(self, prior: torch.Tensor, control: torch.Tensor, iteration: int) -> tuple[torch.Tensor, torch.Tensor]:
         """Real seeds with a share replaced by ends of earlier rollouts (and their controls)."""
@@ -177,7 +179,7 @@ class RolloutTrainer(AdversarialTrainer):
         seeds, control = self._seeds(prior, real_control, iteration)
         with torch.no_grad():
             fake = self._rollout(self.rollout, seeds, control)
-        real, generated = torch.cat([prior, future], 1), torch.cat([seeds, fake], 1)
+        real, generated = self._judged(prior, future), self._judged(seeds, fake)
         out = {}
         for name, rows in self._judges(prior, seeds):
             out.update(
@@ -195,6 +197,12 @@ class RolloutTrainer(AdversarialTrainer):
             return [("critic", torch.ones(len(prior), dtype=torch.bool, device=prior.device))]
         fresh = self._fresh(prior, seeds)
         return [(name, rows) for name, rows in (("critic", fresh), ("replay_critic", ~fresh)) if rows.any()]
+
+    def _judged(self, seeds: torch.Tensor, frames: torch.Tensor) -> torch.Tensor:
+        """The sequence a critic judges: the rollout (or real future) behind the last
+        ``train.critic_seed_frames`` frames of its seed (-1: the whole seed)."""
+        keep = self.config.train.critic_seed_frames
+        return torch.cat([seeds if keep < 0 else seeds[:, seeds.shape[1] - keep :], frames], 1)
 
     def _judge(self, name, real, generated, real_control, control, iteration: int, norms: bool) -> dict:
         """One step of critic ``name`` on real sequences and generated ones (B each)."""
@@ -216,7 +224,7 @@ class RolloutTrainer(AdversarialTrainer):
     def _adversarial(self, prior: torch.Tensor, seeds: torch.Tensor, fake: torch.Tensor, control) -> torch.Tensor:
         """Eq. 8's first term over the whole batch, each rollout scored by the critic that judges
         its rows (``_judges``)."""
-        sequence = torch.cat([seeds, fake], 1)
+        sequence = self._judged(seeds, fake)
         scores = sequence.new_zeros(len(sequence))
         for name, rows in self._judges(prior, seeds):
             scores = scores.index_put((rows,), self.networks[name](sequence[rows], control[rows]))
