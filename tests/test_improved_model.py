@@ -685,9 +685,13 @@ def test_critic_seed_frames_shows_the_critic_only_the_seeds_last_frames(prepared
     short.critic_step(0, False)
     hook.remove()
     assert lengths and set(lengths) == {5 + future.shape[1]}
-    with pytest.raises(ConfigError, match=r"train.critic_seed_frames \(26\) .* at most model.prior \(25\)"):
+    with pytest.raises(
+        ConfigError, match=r"train.critic_seed_frames \(26\) must be at most the seed's model.prior \(25\)"
+    ):
         Config.from_toml("improved", ["train.critic_seed_frames=26"])
-    with pytest.raises(ConfigError, match="train.critic_seed_frames .* got train.algorithm 'paper'"):
+    with pytest.raises(
+        ConfigError, match="train.critic_seed_frames .* needs train.algorithm 'rollout', got train.algorithm 'paper'"
+    ):
         Config.from_toml("paper", ["train.critic_seed_frames=5"])
     with pytest.raises(ConfigError, match="train.critic_seed_frames must be -1"):
         Config.from_toml("improved", ["train.critic_seed_frames=-2"])

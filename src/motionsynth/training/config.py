@@ -228,11 +228,15 @@ class Config:
                 "train.replay_critic judges the rollouts from replayed seeds: it needs train.algorithm 'rollout' "
                 f"and train.replay > 0, got train.algorithm {t.algorithm!r} and train.replay {t.replay}"
             )
-        if t.critic_seed_frames != -1 and not (self.rollout_training and t.critic_seed_frames <= m.prior):
+        if t.critic_seed_frames != -1 and not self.rollout_training:
             raise ConfigError(
-                f"train.critic_seed_frames ({t.critic_seed_frames}) is the part of the seed the rollout trainer's critic "
-                f"sees: it needs train.algorithm 'rollout' and at most model.prior ({m.prior}) frames, got "
-                f"train.algorithm {t.algorithm!r}"
+                "train.critic_seed_frames is the part of the seed the rollout trainer's critic sees: it needs "
+                f"train.algorithm 'rollout', got train.algorithm {t.algorithm!r}"
+            )
+        if t.critic_seed_frames > m.prior:
+            raise ConfigError(
+                f"train.critic_seed_frames ({t.critic_seed_frames}) must be at most the seed's model.prior "
+                f"({m.prior}) frames, or -1 for the whole seed"
             )
         if self.loss.diversity and not m.noise:
             raise ConfigError("loss.diversity needs the generator's noise input (model.noise > 0): it asks "
