@@ -618,6 +618,32 @@ def test_replay_from_and_until_keep_real_seeds_outside_their_shares_of_training(
         Config.from_toml("improved", ["train.replay_from=0.5", "train.replay_until=0.5"])
 
 
+def test_lr_decay_from_lowers_every_learning_rate_linearly_to_zero_over_the_rest(prepared):
+    settings = ["train.lr=0.001", "train.lr_decay_from=0.5", "train.iterations=10", "train.max_seconds=100", *SMALL]
+    trainer = _session(Config.from_toml("improved", settings), prepared, Context(0, 1, torch.device("cpu"))).trainer
+
+    def rates():
+        return {n: [g["lr"] for g in o.param_groups] for n, o in trainer.optimisers.items()}
+
+    assert set(rates()) >= {"generator", "critic", "classifier"}
+    trainer.iteration(4)
+    assert all(r == pytest.approx([0.001]) for r in rates().values())  # 40 %: not yet
+    trainer.iteration(8)  # 80 % of the iterations: (1 - 0.8) / (1 - 0.5) of the rate
+    assert all(r == pytest.approx([0.0004]) for r in rates().values())
+    trainer.elapsed = 90.0  # 90 % of max_seconds, further than the iterations
+    trainer.iteration(0)
+    assert all(r == pytest.approx([0.0002]) for r in rates().values())
+    lstm = Config.from_toml("lstm", ["train.lr_decay_from=0.0", "train.iterations=4"])
+    supervised = _session(lstm, prepared, Context(0, 1, torch.device("cpu"))).trainer
+    supervised.iteration(3)
+    assert supervised.optimisers["generator"].param_groups[0]["lr"] == pytest.approx(lstm.train.lr / 4)
+    plain = _session(Config.from_toml("improved", SMALL), prepared, Context(0, 1, torch.device("cpu"))).trainer
+    plain.iteration(0)
+    assert plain.optimisers["generator"].param_groups[0]["lr"] == plain.config.train.lr
+    with pytest.raises(ConfigError, match="train.lr_decay_from must be in"):
+        Config.from_toml("improved", ["train.lr_decay_from=1.5"])
+
+
 def test_replay_critic_judges_the_rollouts_from_replayed_seeds_and_the_critic_the_rest(prepared):
     config = Config.from_toml("improved", ["train.replay_critic=true", "train.replay=1.0", *SMALL])
     trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer

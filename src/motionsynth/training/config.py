@@ -95,6 +95,7 @@ class TrainConfig:
     device: str = "auto"
     tensorboard: bool = False
     threads: int = 0  # torch CPU threads; 0 leaves torch's default
+    lr_decay_from: float = 1.0  # every learning rate falls linearly to 0 from this share of training on; 1 = off
     ema: float = 0.0  # decay of an exponential moving average of the generator's weights; 0 = off
     ema_warmup: float = 10.0  # the decay after n updates is min(ema, (1 + n) / (ema_warmup + n)): lower averages longer
     max_seconds: float = 0.0  # stop (with a checkpoint) after this much training time; 0 = no limit
@@ -131,7 +132,7 @@ class TrainConfig:
             raise ConfigError(f"train.algorithm must be 'paper' or 'rollout', got {self.algorithm!r}")
         if self.max_seconds < 0 or self.rollout_chunks < 1:
             raise ConfigError("train.max_seconds must not be negative and train.rollout_chunks must be at least 1")
-        for name in ("replay", "replay_from", "replay_until", "mirror", "balance"):
+        for name in ("replay", "replay_from", "replay_until", "mirror", "balance", "lr_decay_from"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ConfigError(f"train.{name} must be in [0, 1], got {getattr(self, name)}")
         for name in ("beta1", "beta2"):

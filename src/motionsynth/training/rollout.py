@@ -113,8 +113,7 @@ class RolloutTrainer(AdversarialTrainer):
         the training to ``train.replay_until``, the share of ``train.iterations`` done or of
         ``train.max_seconds`` spent, whichever is further."""
         t = self.config.train
-        done = max(iteration / t.iterations, self.elapsed / t.max_seconds if t.max_seconds else 0.0)
-        return t.replay > 0 and t.replay_from <= done < t.replay_until
+        return t.replay > 0 and t.replay_from <= self._done(iteration) < t.replay_until
 
     def _seeds(self, prior: torch.Tensor, control: torch.Tensor, iteration: int) -> tuple[torch.Tensor, torch.Tensor]:
         """Real seeds with a share replaced by ends of earlier rollouts (and their controls)."""

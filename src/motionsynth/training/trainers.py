@@ -67,6 +67,7 @@ class Trainer:
         self.random = torch.Generator().manual_seed(config.train.seed * 1000 + 17 + context.rank)
         self.networks: dict[str, nn.Module] = {}
         self.optimisers: dict[str, torch.optim.Optimizer] = {}
+        self.base_lr: dict[str, float] = {}
         self.wrapped: dict[str, nn.Module] = {}
         self.phase_seconds: dict[str, float] = defaultdict(float)
         self.elapsed = 0.0  # seconds of training so far, over resumes (train.max_seconds)
@@ -75,10 +76,28 @@ class Trainer:
         network.to(self.context.device)
         self.networks[name] = network
         self.optimisers[name] = torch.optim.Adam(network.parameters(), lr=lr, betas=betas)
+        self.base_lr[name] = lr
         if self.context.distributed:
             self.wrapped[name] = DistributedDataParallel(network, device_ids=self._device_ids())
         else:
             self.wrapped[name] = network
+
+    def _done(self, iteration: int) -> float:
+        """The share of training done at ``iteration`` (0-based): of ``train.iterations`` or of
+        ``train.max_seconds`` spent, whichever is further."""
+        t = self.config.train
+        return max(iteration / t.iterations, self.elapsed / t.max_seconds if t.max_seconds else 0.0)
+
+    def _decay_lr(self, iteration: int) -> None:
+        """``train.lr_decay_from``: every optimiser's learning rate falls linearly from its own
+        to 0 over the rest of the training from that share on; off at 1."""
+        start = self.config.train.lr_decay_from
+        if start >= 1.0:
+            return
+        factor = min(1.0, max(0.0, (1.0 - self._done(iteration)) / (1.0 - start)))
+        for name, optimiser in self.optimisers.items():
+            for group in optimiser.param_groups:
+                group["lr"] = self.base_lr[name] * factor
 
     def _device_ids(self) -> list[int] | None:
         return [self.context.device.index] if self.context.device.type == "cuda" else None
@@ -307,6 +326,7 @@ class AdversarialTrainer(Trainer):
         return self.networks.get("generator_ema", self.networks["generator"])
 
     def iteration(self, iteration: int, norms: bool = False) -> dict:
+        self._decay_lr(iteration)
         stats: dict[str, float] = defaultdict(float)
         n = self.config.train.n_critic
         for step in range(n):
@@ -330,6 +350,7 @@ class SupervisedTrainer(Trainer):
         self._add("generator", build_generator(config.model), t.lr, (t.beta1, t.beta2))
 
     def iteration(self, iteration: int, norms: bool = False) -> dict:
+        self._decay_lr(iteration)
         start = time.perf_counter()
         prior, future, control = self._batch()
         predicted = self.wrapped["generator"](prior, control)
