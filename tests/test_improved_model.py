@@ -697,15 +697,13 @@ def test_critic_seed_frames_shows_the_critic_only_the_seeds_last_frames(prepared
     early, late = prior.clone(), prior.clone()
     early[:, :-5] += 0.5  # the seed changed before its last 5 frames
     late[:, -5:] += 0.5
-    with torch.no_grad():
-        for t in (short, whole):
-            t.networks["critic"].load_state_dict(short.networks["critic"].state_dict())
 
-        def score(t, seeds):
+    def score(t, seeds):
+        with torch.no_grad():
             return float(t._adversarial(prior, seeds, future, control))
 
-        assert score(short, early) == score(short, prior) != score(short, late)
-        assert score(whole, early) != score(whole, prior)
+    assert score(short, early) == score(short, prior) != score(short, late)
+    assert score(whole, early) != score(whole, prior)
     lengths = []
     hook = short.networks["critic"].register_forward_pre_hook(lambda _, args: lengths.append(args[0].shape[1]))
     short.critic_step(0, False)
