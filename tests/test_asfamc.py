@@ -106,6 +106,9 @@ def test_bad_files_are_one_clear_error(tmp_path):
         read_amc(amc)
     with pytest.raises(MotionFormatError, match="no :hierarchy section"):
         read_amc(amc, asf=write_asf(tmp_path, TINY_ASF.split(":hierarchy")[0]))
+    nameless = TINY_ASF.replace("name hand", "name")  # a name line without its value (found by the test below)
+    with pytest.raises(MotionFormatError, match="ASF bone '\\?' is malformed .it has no name"):
+        read_amc(amc, asf=write_asf(tmp_path, nameless))
 
 
 def write_asf(tmp_path, text):

@@ -156,8 +156,10 @@ def parse_asf(text: str, path: str | Path = "<asf>") -> AsfSkeleton:
 
 
 def _bone(values: dict, path) -> AsfBone:
+    name = next(iter(values.get("name", ())), None)
     try:
-        name = values["name"][0]
+        if name is None:
+            raise ValueError("it has no name")
         axis = values.get("axis", ["0", "0", "0", "XYZ"])
         direction = np.array([float(v) for v in values["direction"][:3]])
         if len(direction) != 3 or len(axis) < 3 or not np.isfinite(direction).all() or not direction.any():
@@ -173,7 +175,7 @@ def _bone(values: dict, path) -> AsfBone:
             dof=[d.lower() for d in values.get("dof", [])],
         )
     except (KeyError, ValueError, IndexError) as error:
-        raise MotionFormatError(path, f"ASF bone {values.get('name', ['?'])[0]!r} is malformed ({error})") from None
+        raise MotionFormatError(path, f"ASF bone {name or '?'!r} is malformed ({error})") from None
     _check_rotations(bone.axis_order, bone.dof, f"bone {bone.name}", path)
     return bone
 
