@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 
 os.environ.setdefault("MOTIONSYNTH_CACHE", str(Path(__file__).resolve().parent / ".cache"))
+if os.environ.get("PYTEST_XDIST_WORKER"):  # one thread per worker: two workers share the 2 cores (pyproject.toml)
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 REPO = Path(__file__).resolve().parents[1]
 REAL = REPO.parent / "shared" / "data" / "real"
