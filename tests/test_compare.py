@@ -57,6 +57,11 @@ def test_every_model_is_measured_on_the_same_held_out_subjects(board):
         assert reference["accuracy"] == pytest.approx(np.mean(reference["accuracy_per_classifier"]))
         pairs = zip(cas["accuracy_per_classifier"], reference["accuracy_per_classifier"], strict=True)
         assert cas["score_per_classifier"] == pytest.approx([a / r for a, r in pairs])
+        confusion = cas["confusion"]  # each real action's clips as the generated-trained classifiers take them
+        assert list(confusion) == list(cas["per_action_recall"])
+        for action, row in confusion.items():
+            assert list(row) == list(confusion) and sum(row.values()) == pytest.approx(1.0)
+            assert row[action] == pytest.approx(cas["per_action_recall"][action])  # the diagonal: the recall
         assert set(scores["rollouts"]) == {"knock", "lift", "throw", "walk"}
         for action, r in scores["rollouts"].items():
             assert ROLLOUT_KEYS <= set(r), (name, action)
@@ -82,6 +87,9 @@ def test_report_and_pictures_are_written(board):
     low, high = lift["npss_late_over_early_90"]
     assert f"{lift['npss_late_over_early']:.2f}" in text and f"({low:.2f}-{high:.2f})" in text
     assert "SYNTHETIC" in text and "floor" in text
+    throws = data["models"]["lstm"]["classification_accuracy_score"]["confusion"]["throw"]
+    assert "| real action | taken for knock | taken for lift |" in text
+    assert "| lstm | throw | " + " | ".join(f"{v:.2f}" for v in throws.values()) + " |" in text
     for action, picture in data["pictures"].items():
         assert (out / picture).stat().st_size > 10_000, action
 
@@ -95,12 +103,14 @@ def test_a_folder_measured_before_a_measure_existed_still_gets_its_report(board,
         del r["bend_share_20_30s"], r["lean_share_20_30s"], r["npss_late_over_early_90"]  # an older version's
     for real in old["real"].values():
         del real["bend_share"], real["lean_share"]
+    for scores in old["models"].values():
+        del scores["classification_accuracy_score"]["confusion"]
     text = write_markdown(tmp_path / "scoreboard.md", old).read_text()
     rows = [line for line in text.splitlines() if re.search(r"\| (True|False) \| (True|False) \|$", line)]
     paper = [row for row in rows if row.startswith("| paper |")]
     assert len(paper) == 4 and all(re.search(r"\| - \| - \| \w+ \| \w+ \|$", row) for row in paper)
     assert not any(re.search(r"\| - \| - \| \w+ \| \w+ \|$", row) for row in rows if row.startswith("| lstm |"))
-    assert "share that bends - and leans -" in text
+    assert "share that bends - and leans -" in text and "taken for knock" not in text  # no confusion: no table
 
 
 def test_a_second_run_reads_every_stage_back(board):

@@ -7,6 +7,7 @@ both measure with these.
 from __future__ import annotations
 
 import numpy as np
+from sklearn.metrics import confusion_matrix
 
 from motionsynth.core.skeleton import bone_lengths
 from motionsynth.data.prepare import PreparedData
@@ -89,6 +90,7 @@ def classification_accuracy_score(
         "score_per_classifier": [a / max(r, 1e-12) for a, r in pairs],
         "per_action": {c: own["recall"][c] / max(reference["recall"][c], 1e-12) for c in evaluator.classes},
         "per_action_recall": own["recall"],
+        "confusion": mean_confusion(generated, y, evaluator.classes),
     }
 
 
@@ -113,6 +115,14 @@ def _mean_scores(predicted: list[np.ndarray], y: np.ndarray, classes) -> dict:
         "accuracy_per_classifier": accuracy,
         "recall": {c: float(np.mean([r[c] for r in recall])) for c in classes},
     }
+
+
+def mean_confusion(predicted: list[np.ndarray], y: np.ndarray, classes) -> dict[str, dict[str, float]]:
+    """Several classifiers' predictions of ``y``: for each true class, the mean share of its
+    clips predicted as each class (rows sum to 1)."""
+    labels = np.arange(len(classes))
+    confusion = np.mean([confusion_matrix(y, p, labels=labels, normalize="true") for p in predicted], axis=0)
+    return {c: dict(zip(classes, map(float, row))) for c, row in zip(classes, confusion)}
 
 
 def trained_only_on(clips, labels, real_clips, y, classes, classifier: ClassifierConfig, seeds) -> list[np.ndarray]:

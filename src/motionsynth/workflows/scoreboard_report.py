@@ -83,6 +83,24 @@ def over_seeds(models: dict, groups: dict[str, list[str]]) -> dict:
     return out
 
 
+def _confusion_lines(models: dict) -> list[str]:
+    """Where CAS is lost: each model's held-out real clips of every action as its
+    generated-trained classifiers take them (scoreboards written before it lack the table)."""
+    measured = {n: s["classification_accuracy_score"]["confusion"] for n, s in models.items()
+                if "confusion" in s["classification_accuracy_score"]}  # fmt: skip
+    if not measured:
+        return []
+    classes = list(next(iter(measured.values())))
+    lines = ["", "Held-out real clips as the classifiers trained on generated clips only take them (share of "
+             "each action's clips, mean over the CAS classifiers)", "",
+             "| model | real action | " + " | ".join(f"taken for {c}" for c in classes) + " |",
+             "|" + "---|" * (2 + len(classes))]  # fmt: skip
+    for name, confusion in measured.items():
+        for c in classes:
+            lines.append(f"| {name} | {c} | " + " | ".join(f"{confusion[c][d]:.2f}" for d in classes) + " |")
+    return lines
+
+
 def _seed_lines(board: dict) -> list[str]:
     """The table of ``board["seeds"]``: each model's measures over its training seeds."""
     seeds = board["seeds"]
@@ -165,6 +183,7 @@ def write_markdown(path: Path, board: dict) -> Path:
             for a in actions
         ]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines += _confusion_lines(models)
     if board.get("seeds"):
         lines += ["", *_seed_lines(board)]
     seconds = board["preset"]["rollout_seconds"]
