@@ -52,7 +52,8 @@ def test_quickstart_end_to_end_with_tiny_networks(tmp_path, capsys):
 @pytest.mark.slow
 @pytest.mark.timeout(1800)  # the suite's 300 s is for the default tests
 def test_quickstart_preset_meets_its_checks(tmp_path):
-    """The real main job (about 7 minutes on 2 cores): every check of the quickstart, against
+    """The real main job (about 7 minutes on 2 cores; its training is time-budgeted, so run it
+    alone: ``python -m pytest -m slow -n 0``): every check of the quickstart, against
     held-out real data (docs/improved-model.md; all 8 pass since walking's 3-frame smoothing)."""
     report = quickstart(tmp_path, progress=False)
     assert report["all_checks_pass"], report["summary"]
