@@ -984,6 +984,52 @@ def test_reconstruction_term_rebuilds_real_windows_from_the_posteriors_noise_aft
         Config.from_toml("improved", ["loss.reconstruction_share=1.5"])
 
 
+def test_mmd_is_zero_for_one_set_and_grows_as_the_sets_part():
+    torch.manual_seed(0)
+    real = torch.randn(40, 6, dtype=torch.float64)
+    assert float(losses.mmd(real, real)) == pytest.approx(0.0, abs=1e-12)
+    near, far = real + 0.3, real + 3.0
+    assert 0.0 < float(losses.mmd(near, real)) < float(losses.mmd(far, real)) <= 6.0
+    one = real[:1].expand(40, 6)  # every generated vector at one real one: collapsed, not covering
+    assert float(losses.mmd(one, real)) > float(losses.mmd(real[torch.randperm(40)][:20], real))
+    x, y = torch.randn(9, 3, dtype=torch.float64), torch.randn(7, 3, dtype=torch.float64)  # by hand, one kernel
+    d = torch.cdist(y, y)
+    width = 2.0 * d[~torch.eye(7, dtype=torch.bool)].median() ** 2
+    k = lambda a, b: torch.exp(-torch.cdist(a, b).square() / width).mean()  # noqa: E731
+    assert float(losses.mmd(x, y, scales=(1.0,))) == pytest.approx(float(k(x, x) + k(y, y) - 2 * k(x, y)), rel=1e-9)
+
+
+def test_coverage_term_asks_each_controls_chunks_to_spread_like_its_real_ones(prepared):
+    config = Config.from_toml("improved", ["loss.coverage=1.0", *SMALL])
+    trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    classifier = trainer.networks["classifier"]
+    prior, future, control = trainer._real()
+
+    def coverage(fake, controls=control):
+        chunks, labels = trainer._chunks(fake, controls)
+        with torch.no_grad():
+            return float(trainer._coverage(classifier, classifier.embed(chunks), labels, future, control))
+
+    assert coverage(future) == pytest.approx(0.0, abs=1e-9)  # the real windows themselves
+    still = future[:, :1].expand_as(future).contiguous()  # each window frozen at its first frame
+    assert coverage(still) > 0.01
+    fake = still.clone().requires_grad_(True)  # the generator learns from it
+    chunks, labels = trainer._chunks(fake, control)
+    trainer._coverage(classifier, classifier.embed(chunks), labels, future, control).backward()
+    assert float(fake.grad.abs().sum()) > 0.0
+    unknown = torch.zeros_like(control)  # a control none of the batch's real windows has: left out
+    assert coverage(still, unknown) == 0.0
+    one = control[:1].expand_as(control)  # every rollout labelled as the first window's control
+    alone = (control == control[:1]).all(dim=1)
+    chunks, _ = trainer._chunks(still, one)
+    with torch.no_grad():
+        theirs = classifier.embed(trainer._chunks(future[alone], control[alone])[0])
+        expected = losses.mmd(classifier.embed(chunks), theirs)
+    assert coverage(still, one) == pytest.approx(float(expected), rel=1e-5)
+    assert trainer.generator_step(0, False)["generator/coverage"] > 0.0
+    _refused_off_the_rollout_trainer_and_when_negative("coverage")
+
+
 def test_spectrum_distance_is_the_scoreboards_npss():
     clips, others = torch.randn(7, 100, 6, dtype=torch.float64), torch.randn(5, 100, 6, dtype=torch.float64)
     others[..., :3] = others[..., :3].cumsum(dim=1)  # slow drifts on half of the dimensions: another spectrum

@@ -24,6 +24,11 @@ class ControlClassifier(nn.Module):
         )
         self.logits = nn.Linear(2 * h, config.control)
 
-    def forward(self, future: torch.Tensor) -> torch.Tensor:
+    def embed(self, future: torch.Tensor) -> torch.Tensor:
+        """(B, F, C) -> (B, 2 x classifier_hidden): the features the logits are read from,
+        averaged over time."""
         check_shape("classifier input", future, (None, self.config.future, self.config.channels))
-        return self.logits(self.features(future.transpose(1, 2)).mean(dim=-1))
+        return self.features(future.transpose(1, 2)).mean(dim=-1)
+
+    def forward(self, future: torch.Tensor) -> torch.Tensor:
+        return self.logits(self.embed(future))

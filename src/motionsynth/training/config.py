@@ -41,6 +41,7 @@ class LossConfig:
     spectrum: float = 0.0  # rollout trainer: NPSS of each control's rollouts (all seeds) against its real windows
     diversity: float = 0.0  # rollout trainer: pairs of rollouts from one seed with other noise should differ (DSGAN)
     diversity_bound: float = 0.5  # the most the diversity term asks for: output / noise distance ratio
+    coverage: float = 0.0  # rollout trainer: per control, MMD of generated vs real chunks in the classifier's features
     twin: float = 0.0  # rollout trainer: TAC-GAN's twin classifier, learnt on generated chunks; the generator gains -twin x its CE
     classification_target: str = "label"  # rollout trainer: "label" or "real" (the belief on the real chunk)
     classification_over: str = "chunk"  # rollout trainer: Eq. 11 per "chunk", or on the "rollout"'s mean chunk logits
@@ -70,7 +71,7 @@ class LossConfig:
                 f"loss.classification_over must be 'chunk' or 'rollout', got {self.classification_over!r}"
             )
         for name in ("gradient_penalty", "skeleton", "blend", "classification", "speed", "contact", "spectrum",
-                     "diversity", "diversity_bound", "twin", "reconstruction", "reconstruction_kl"):  # fmt: skip
+                     "diversity", "diversity_bound", "coverage", "twin", "reconstruction", "reconstruction_kl"):  # fmt: skip
             if getattr(self, name) < 0:
                 raise ConfigError(f"loss.{name} must not be negative (a weight of 0 switches it off), got "
                                   f"{getattr(self, name)}")  # fmt: skip
@@ -206,7 +207,7 @@ class Config:
                 f"train.rollout_chunks x model.future ({t.rollout_chunks} x {m.future}) must be at least model.prior "
                 f"({m.prior}): replayed seeds are the last prior frames of a rollout (or set train.replay=0)"
             )
-        for term in ("speed", "contact", "spectrum", "diversity", "twin", "reconstruction"):
+        for term in ("speed", "contact", "spectrum", "diversity", "coverage", "twin", "reconstruction"):
             if getattr(self.loss, term) and not self.rollout_training:
                 raise ConfigError(
                     f"loss.{term} applies to train.algorithm 'rollout' only (it judges the rollouts of its "

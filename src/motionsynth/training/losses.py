@@ -126,6 +126,26 @@ def spectrum_distance(generated: torch.Tensor, real: torch.Tensor) -> torch.Tens
     return (emd * real.sum(dim=0) / real.sum().clamp_min(1e-12)).sum()
 
 
+def mmd(generated: torch.Tensor, real: torch.Tensor, scales: Sequence[float] = (0.5, 1.0, 2.0)) -> torch.Tensor:
+    """The squared maximum mean discrepancy (Gretton et al., JMLR 2012; the biased estimate,
+    never negative) between two sets of feature vectors (N, D) and (M, D), with a sum of
+    Gaussian kernels whose bandwidths are ``scales`` times the median distance between the
+    real vectors (held fixed: no gradient flows into the bandwidth). 0 when the sets match
+    in distribution, up to 2 x len(scales) when they are far apart."""
+    check_shape("real", real, (None, generated.shape[1]))
+    with torch.no_grad():
+        distances = torch.cdist(real, real)
+        off = distances[~torch.eye(len(real), dtype=torch.bool, device=real.device)]
+        median = off.median().clamp_min(1e-6) if off.numel() else distances.new_ones(())
+    pairs = [torch.cdist(a, b).square() for a, b in ((generated, generated), (real, real), (generated, real))]
+    total = generated.new_zeros(())
+    for scale in scales:
+        width = 2.0 * (scale * median) ** 2
+        gg, rr, gr = (torch.exp(-d / width).mean() for d in pairs)
+        total = total + gg + rr - 2.0 * gr
+    return total
+
+
 def classification_loss(logits: torch.Tensor, control: torch.Tensor, fields: Mapping[str, slice]) -> torch.Tensor:
     """Eq. 11: cross-entropy of the control label, summed over the control vector's fields."""
     check_shape("logits", logits, tuple(control.shape))

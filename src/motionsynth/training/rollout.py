@@ -333,6 +333,23 @@ class RolloutTrainer(AdversarialTrainer):
                 distances.append(losses.spectrum_distance(*spectra))
         return torch.stack(distances).mean() if distances else fake.new_zeros(())
 
+    def _coverage(self, classifier, features, labels, future, real_control) -> torch.Tensor:
+        """``loss.coverage``'s term: for each control of the batch's rollouts, the MMD between
+        the control classifier's features of its generated chunks (rollouts from replayed seeds
+        too) and those of the batch's real chunks of that control, averaged over the controls.
+        The classification term asks every chunk to be recognisable; this one asks a control's
+        chunks to spread over the real ones, the ambiguous real clips included. A control with
+        fewer than two real chunks in the batch is left out; 0 when none is left."""
+        real_chunks, real_labels = self._chunks(future, real_control)
+        with torch.no_grad():
+            theirs = classifier.embed(real_chunks)
+        distances = []
+        for key in labels.unique(dim=0):
+            mine, real = (labels == key).all(dim=1), (real_labels == key).all(dim=1)
+            if real.sum() >= 2:
+                distances.append(losses.mmd(features[mine], theirs[real]))
+        return torch.stack(distances).mean() if distances else features.new_zeros(())
+
     @staticmethod
     def _fresh(prior: torch.Tensor, seeds: torch.Tensor) -> torch.Tensor:
         """(B,) whether each rollout's seed is the real one (not replayed by ``_seeds``)."""
@@ -394,7 +411,8 @@ class RolloutTrainer(AdversarialTrainer):
                     judged = losses.soft_classification_loss
                 else:
                     target, judged = labels, losses.classification_loss
-                classification = judged(self._scoped(classifier(chunks)), self._scoped(target), self.fields)
+                features = classifier.embed(chunks)
+                classification = judged(self._scoped(classifier.logits(features)), self._scoped(target), self.fields)
                 terms = {
                     "adversarial": self._adversarial(prior, seeds, fake, control),
                     "blend": self._blend(seeds, fake, unramped),
@@ -410,6 +428,9 @@ class RolloutTrainer(AdversarialTrainer):
                 if w.spectrum:
                     terms["spectrum"] = self._spectrum(fake, future, control, real_control)
                     weights["spectrum"] = w.spectrum
+                if w.coverage:
+                    terms["coverage"] = self._coverage(classifier, features, labels, future, real_control)
+                    weights["coverage"] = w.coverage
                 if w.twin:
                     terms["twin"] = -losses.classification_loss(twin(chunks), labels, self.fields)
                     weights["twin"] = w.twin
