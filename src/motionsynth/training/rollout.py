@@ -411,8 +411,7 @@ class RolloutTrainer(AdversarialTrainer):
                     judged = losses.soft_classification_loss
                 else:
                     target, judged = labels, losses.classification_loss
-                features = classifier.embed(chunks)
-                classification = judged(self._scoped(classifier.logits(features)), self._scoped(target), self.fields)
+                classification = judged(self._scoped(classifier(chunks)), self._scoped(target), self.fields)
                 terms = {
                     "adversarial": self._adversarial(prior, seeds, fake, control),
                     "blend": self._blend(seeds, fake, unramped),
@@ -429,6 +428,7 @@ class RolloutTrainer(AdversarialTrainer):
                     terms["spectrum"] = self._spectrum(fake, future, control, real_control)
                     weights["spectrum"] = w.spectrum
                 if w.coverage:
+                    features = classifier.embed(chunks)  # a second pass: only the term reads them
                     terms["coverage"] = self._coverage(classifier, features, labels, future, real_control)
                     weights["coverage"] = w.coverage
                 if w.twin:
