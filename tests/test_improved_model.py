@@ -317,7 +317,8 @@ def test_twin_classifier_learns_generated_chunks_and_the_generator_ascends_its_l
     w = config.loss
     expected = (totals["generator/adversarial"] + w.blend * totals["generator/blend"]
                 + w.classification * totals["generator/classification"] + w.contact * totals["generator/contact"]
-                + w.twin * totals["generator/twin"])  # fmt: skip
+                + w.twin * totals["generator/twin"] + w.reconstruction * totals["generator/reconstruction"]
+                + w.reconstruction * w.reconstruction_kl * totals["generator/kl"])  # fmt: skip
     assert totals["generator/loss"] == pytest.approx(expected, rel=1e-5)
     _refused_off_the_rollout_trainer_and_when_negative("twin")
 

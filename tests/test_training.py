@@ -225,8 +225,8 @@ IMPROVED_SMALL = ("model.hidden=16", "model.latent=32", "model.noise=4", "model.
 
 @pytest.mark.parametrize(
     "config,extra",
-    [("smoke", ()), ("improved", ()), ("improved", ("loss.reconstruction=1.0",))],
-    ids=["smoke", "improved", "improved-reconstruction"],
+    [("smoke", ()), ("improved", ()), ("improved", ("loss.reconstruction=0.0",))],
+    ids=["smoke", "improved", "improved-no-reconstruction"],
 )
 def test_two_process_gloo_training(prepared, tmp_path, config, extra):
     sets = [] if config == "smoke" else [item for s in (*IMPROVED_SMALL, *extra) for item in ("--set", s)]
@@ -243,7 +243,8 @@ def test_two_process_gloo_training(prepared, tmp_path, config, extra):
     assert len(lines) == 4 and lines[-1]["world_size"] == 2
     replicas = json.loads((run / "replicas.json").read_text())["checksums"]
     assert len(replicas) == 2
-    assert {"generator", "critic", "classifier"} <= set(replicas[0]) and ("posterior" in replicas[0]) == bool(extra)
+    encoded = config == "improved" and "loss.reconstruction=0.0" not in extra  # the preset encodes the noise
+    assert {"generator", "critic", "classifier"} <= set(replicas[0]) and ("posterior" in replicas[0]) == encoded
     for name in replicas[0]:  # gradients were averaged: replicas agree, the posterior encoder's too
         assert replicas[0][name] == pytest.approx(replicas[1][name], rel=1e-6, abs=1e-6), name
 
