@@ -1009,14 +1009,14 @@ def test_coverage_term_asks_each_controls_chunks_to_spread_like_its_real_ones(pr
     def coverage(fake, controls=control):
         chunks, labels = trainer._chunks(fake, controls)
         with torch.no_grad():
-            return float(trainer._coverage(classifier, classifier.embed(chunks), labels, future, control))
+            return float(trainer._coverage(classifier, chunks, labels, future, control))
 
     assert coverage(future) == pytest.approx(0.0, abs=1e-9)  # the real windows themselves
     still = future[:, :1].expand_as(future).contiguous()  # each window frozen at its first frame
     assert coverage(still) > 0.01
     fake = still.clone().requires_grad_(True)  # the generator learns from it
     chunks, labels = trainer._chunks(fake, control)
-    trainer._coverage(classifier, classifier.embed(chunks), labels, future, control).backward()
+    trainer._coverage(classifier, chunks, labels, future, control).backward()
     assert float(fake.grad.abs().sum()) > 0.0
     unknown = torch.zeros_like(control)  # a control none of the batch's real windows has: left out
     assert coverage(still, unknown) == 0.0

@@ -333,13 +333,14 @@ class RolloutTrainer(AdversarialTrainer):
                 distances.append(losses.spectrum_distance(*spectra))
         return torch.stack(distances).mean() if distances else fake.new_zeros(())
 
-    def _coverage(self, classifier, features, labels, future, real_control) -> torch.Tensor:
+    def _coverage(self, classifier, chunks, labels, future, real_control) -> torch.Tensor:
         """``loss.coverage``'s term: for each control of the batch's rollouts, the MMD between
         the control classifier's features of its generated chunks (rollouts from replayed seeds
         too) and those of the batch's real chunks of that control, averaged over the controls.
         The classification term asks every chunk to be recognisable; this one asks a control's
         chunks to spread over the real ones, the ambiguous real clips included. A control with
         fewer than two real chunks in the batch is left out; 0 when none is left."""
+        features = classifier.embed(chunks)
         real_chunks, real_labels = self._chunks(future, real_control)
         with torch.no_grad():
             theirs = classifier.embed(real_chunks)
@@ -428,8 +429,7 @@ class RolloutTrainer(AdversarialTrainer):
                     terms["spectrum"] = self._spectrum(fake, future, control, real_control)
                     weights["spectrum"] = w.spectrum
                 if w.coverage:
-                    features = classifier.embed(chunks)  # a second pass: only the term reads them
-                    terms["coverage"] = self._coverage(classifier, features, labels, future, real_control)
+                    terms["coverage"] = self._coverage(classifier, chunks, labels, future, real_control)
                     weights["coverage"] = w.coverage
                 if w.twin:
                     terms["twin"] = -losses.classification_loss(twin(chunks), labels, self.fields)
