@@ -5,10 +5,12 @@ import pytest
 import torch
 
 from motionsynth import ConfigError
+from motionsynth.core.errors import ShapeError
 from motionsynth.core.skeleton import BML15, bone_lengths
 from motionsynth.data.prepare import PrepareOptions, load_prepared, prepare, save_prepared
 from motionsynth.evaluation import quality
 from motionsynth.generation import Synthesizer
+from motionsynth.generation.timeline import Segment, roll
 from motionsynth.models import KinematicGenerator, ModelConfig, SequenceCritic, rollout
 from motionsynth.models.kinematic import tree_order
 from motionsynth.models.posterior import PosteriorEncoder, kl_to_standard_normal
@@ -186,6 +188,74 @@ def test_prefix_corruption_hides_the_seed_from_the_encoder_in_training_only():
     for bad in ("model.prefix_dropout=1", "model.prefix_noise=-0.1"):
         with pytest.raises(ConfigError, match=bad.split("=")[0]):
             Config.from_toml("improved", [bad])
+
+
+def _context_generator(context=25):
+    torch.manual_seed(0)
+    g = KinematicGenerator(ModelConfig(kind="kinematic", hidden=16, latent=16, noise=4, context=context))
+    g.set_normaliser(torch.randn(45) * 0.3, torch.rand(45) * 0.3 + 0.05)
+    with torch.no_grad():  # large output weights: far from the initial 'hold the pose'
+        g.decoder_out[-1].weight.normal_(0, 0.5)
+    return g.eval()
+
+
+def _bone_lengths(g, normalised):
+    return g.bone_vectors(g.metres(normalised)).norm(dim=-1)  # (B, T, S)
+
+
+def test_context_lets_the_encoder_read_frames_before_the_seed_and_builds_the_output_from_the_seed():
+    g = _context_generator()
+    seed, earlier, other = torch.randn(3, 25, 45), torch.randn(3, 25, 45), torch.randn(3, 25, 45)
+    control, noise = torch.eye(4)[:3], torch.randn(3, 4)
+    with torch.no_grad():
+        alone = g(seed, control, noise)  # a real seed: nothing before it
+        read = g(torch.cat([earlier, seed], dim=1), control, noise)
+        read_other = g(torch.cat([other, seed], dim=1), control, noise)
+        partly = g(torch.cat([earlier[:, -10:], seed], dim=1), control, noise)
+    assert (read - read_other).abs().max() > 1e-3  # what came before the seed changes the output
+    assert (read - alone).abs().max() > 1e-3 and (partly - read).abs().max() > 1e-3
+    for out in (alone, read, partly):  # every bone at the seed's own mean length, not the earlier frames'
+        torch.testing.assert_close(
+            _bone_lengths(g, out),
+            _bone_lengths(g, seed).mean(dim=1, keepdim=True).expand(-1, 25, -1),
+            atol=1e-4,
+            rtol=0,
+        )
+    with pytest.raises(ShapeError, match="25 to 50 frames, got 51"):
+        g(torch.randn(3, 51, 45), control, noise)
+    with pytest.raises(ShapeError, match="shape"):  # without the option, only the seed
+        _random_generator()[0](torch.randn(3, 26, 45), control, noise)
+
+
+def test_a_rollout_gives_a_generator_with_context_the_frames_before_each_calls_seed():
+    g = _context_generator()
+    seed, control, noises = torch.randn(2, 25, 45), torch.eye(4)[:2], torch.randn(4, 2, 4)
+    with torch.no_grad():
+        rolled = rollout(g, seed, control, 4, lambda step: noises[step])
+        history = seed
+        for step in range(4):  # one call at a time, each reading the last 50 frames there are
+            history = torch.cat([history, g(history[:, -50:], control, noises[step])], dim=1)
+        torch.testing.assert_close(rolled, history[:, 25:])
+        seed_only = seed
+        for step in range(4):
+            seed_only = torch.cat([seed_only, g(seed_only[:, -25:], control, noises[step])], dim=1)
+    assert (rolled[:, 25:] - seed_only[:, 50:]).abs().max() > 1e-3  # the later calls did read their context
+    torch.testing.assert_close(rolled[:, :25], seed_only[:, 25:50])  # the first had none to read
+
+
+def test_a_timeline_gives_a_generator_with_context_the_frames_it_has_at_each_segments_rate():
+    seen = []
+
+    def call(history, control):
+        seen.append(history.shape[1])
+        return np.repeat(history[:, -1:], 25, axis=1)
+
+    seeds = np.random.default_rng(0).normal(size=(2, 25, 45))
+    segments, controls = [Segment("knock", 3.0), Segment("walk", 2.0)], np.eye(4)[:2]
+    for context, expected in ((0, [25] * 10), (25, [25] + [50] * 9)):  # 3 calls at 30 fps to 3.3 s, 7 at 100 fps
+        seen.clear()
+        roll(call, seeds, 30.0, segments, controls, [30.0, 100.0], 25, 25, 0, 100.0, context=context)
+        assert seen == expected
 
 
 def test_prefix_corrupted_training_resumes_to_the_same_weights(prepared, tmp_path):
@@ -393,7 +463,13 @@ def test_options_of_a_network_the_run_does_not_build_are_refused_not_ignored():
     for name in ("critic_spread", "critic_global"):
         with pytest.raises(ConfigError, match=f"model.{name} applies to the sequence critic"):
             Config.from_toml("paper", [f"model.{name}=true"])
-    for setting in ("model.step_bound=0.5", "model.smoothing=2", "model.seam_ramp=3", "model.detail=2"):
+    for setting in (
+        "model.step_bound=0.5",
+        "model.smoothing=2",
+        "model.seam_ramp=3",
+        "model.detail=2",
+        "model.context=5",
+    ):
         for preset in ("paper", "lstm", "quickstart"):
             with pytest.raises(ConfigError, match=f"{setting.split('=')[0]} applies to the kinematic generator only"):
                 Config.from_toml(preset, [setting])

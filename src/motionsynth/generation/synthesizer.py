@@ -322,7 +322,7 @@ class Synthesizer:
         out_fps = max(rates)
         reseed = self._reseed(labels) if transition == "reseed" else None
         take, records = roll(call, seeds, fps, segments, controls, rates, c.prior, c.future, blend_chunks, out_fps,
-                             reseed)  # fmt: skip
+                             reseed, c.context)  # fmt: skip
         text = ",".join(f"{s.action}{'@' + s.affect if s.affect else ''}:{s.seconds:g}" for s in segments)
         return self.to_motions(
             take, [{"timeline": text}] * len(seeds), [out_fps] * len(seeds), seed=seed,

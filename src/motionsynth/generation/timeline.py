@@ -91,7 +91,7 @@ def transition_frames(history: np.ndarray, seeds: np.ndarray, skeleton: Skeleton
 
 def roll(call, seeds: np.ndarray, seed_fps: float, segments: list[Segment], controls: np.ndarray,
          rates: list[float], prior: int, future: int, blend_chunks: int, out_fps: float,
-         reseed: Callable[[int, np.ndarray], np.ndarray] | None = None,
+         reseed: Callable[[int, np.ndarray], np.ndarray] | None = None, context: int = 0,
          ) -> tuple[np.ndarray, list[dict]]:  # fmt: skip
     """A timeline rolled out at each segment's own frame rate, resampled to ``out_fps``.
 
@@ -103,7 +103,9 @@ def roll(call, seeds: np.ndarray, seed_fps: float, segments: list[Segment], cont
     the take has covered the segments before it; with ``blend_chunks`` the control moves
     linearly from the previous segment's over that many calls. ``reseed(i, history (B, P, C))
     -> (B, P, C)``, where given, makes the frames that begin segment i > 0 at its rate from the
-    take's last ``prior`` frames at that rate (the generator continues from them). Returns the normalised take
+    take's last ``prior`` frames at that rate (the generator continues from them). A generator
+    that reads ``context`` frames before its seed gets up to that many more, as far as the take
+    reaches back at that rate. Returns the normalised take
     (B, frames, C) at ``out_fps`` and each segment's start and end (seconds and frames)."""
     if blend_chunks < 0:
         raise LabelError(f"blend_chunks must be 0 or more, got {blend_chunks}")
@@ -122,7 +124,9 @@ def roll(call, seeds: np.ndarray, seed_fps: float, segments: list[Segment], cont
             times = np.concatenate([times, times[-1] + (np.arange(eased.shape[1]) + 1) / rate])
             values = np.concatenate([values, eased], axis=1)
         while times[-1] < ends[i] - 1e-9:
-            history = at_times(times, values, times[-1] - np.arange(prior - 1, -1, -1) / rate)
+            there = int(np.floor((times[-1] - times[0]) * rate + 1e-6)) + 1  # frames the take reaches back
+            frames = max(prior, min(prior + context, there))
+            history = at_times(times, values, times[-1] - np.arange(frames - 1, -1, -1) / rate)
             w = (calls + 1) / (blend_chunks + 1) if i and calls < blend_chunks else 1.0
             control = (1 - w) * controls[i - 1] + w * controls[i] if i else controls[i]
             future_frames = call(

@@ -22,6 +22,7 @@ KINEMATIC_ONLY = (
     "seam_ramp",
     "prefix_noise",
     "prefix_dropout",
+    "context",
 )
 
 
@@ -68,6 +69,7 @@ class ModelConfig:
     seam_ramp: int = 0  # kinematic generator: frames over which a seam-exact first frame's shift fades; 0 = off
     prefix_noise: float = 0.0  # kinematic generator, in training: noise (normalised units) on the seed the encoder sees
     prefix_dropout: float = 0.0  # kinematic generator, in training: chance that a seed frame the encoder sees is zeros
+    context: int = 0  # kinematic generator: frames before the seed its encoder reads too, where there are; 0 = off
 
     @property
     def noise_inputs(self) -> int:
@@ -85,7 +87,7 @@ class ModelConfig:
             if (
                 isinstance(value, int)
                 and not isinstance(value, bool)
-                and f.name not in ("noise", "detail", "seam_ramp")
+                and f.name not in ("noise", "detail", "seam_ramp", "context")
                 and value < 1
             ):
                 raise ConfigError(f"model.{f.name} must be at least 1, got {value}")
@@ -128,6 +130,8 @@ class ModelConfig:
             raise ConfigError(f"model.prefix_noise must be between 0 (off) and 10, got {self.prefix_noise}")
         if not 0.0 <= self.prefix_dropout < 1.0:
             raise ConfigError(f"model.prefix_dropout must be in [0, 1), got {self.prefix_dropout}")
+        if not 0 <= self.context <= 500:
+            raise ConfigError(f"model.context must be between 0 (off) and 500 frames, got {self.context}")
         if self.noise < 0:
             raise ConfigError(f"model.noise must not be negative, got {self.noise}")
         if self.prior < 4:

@@ -70,7 +70,9 @@ class KinematicGenerator(AttentionGenerator):
     keeps its seed length exactly. ``prefix_noise`` and ``prefix_dropout`` corrupt, in training
     only, what the encoder sees of the seed (frames replaced by the mean pose; Gaussian noise):
     the pose the output is built from, and the bone lengths, stay the
-    seed's own, so the motion still starts exactly where the seed ends.
+    seed's own, so the motion still starts exactly where the seed ends. ``context`` lets the
+    encoder read earlier frames of a rollout too (the base class's ``encode``); the output is
+    still built from the last ``prior`` frames.
     ``set_normaliser`` must be called before training (the trainer does it).
     """
 
@@ -162,7 +164,7 @@ class KinematicGenerator(AttentionGenerator):
         if self.smoothing is not None:
             raw = self._low_pass(raw, control)
         raw = raw.transpose(1, 2)  # (B, F, 3S + 3)
-        seed = self.metres(prior)  # (B, P, J, 3)
+        seed = self.metres(prior[:, -c.prior :])  # (B, P, J, 3): the seed itself, without the context
         vectors = self.bone_vectors(seed)  # (B, P, S, 3)
         lengths = vectors.norm(dim=-1).mean(dim=1)  # (B, S): the seed's mean bone lengths
         units = vectors[:, -2:] / vectors[:, -2:].norm(dim=-1, keepdim=True).clamp_min(1e-6)  # (B, 2, S, 3)

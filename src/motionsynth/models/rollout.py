@@ -18,12 +18,13 @@ def rollout(
 ) -> torch.Tensor:
     """Continue ``seed`` (B, P, C) for ``steps`` generator calls; returns (B, steps * F, C).
 
-    Each call's input is the last P frames so far (seed, then generated), so a rollout equals
-    the same calls made one at a time. ``control`` is (B, Y), or (B, steps, Y) for a control
+    Each call's input is the last P frames so far (seed, then generated), or the last P plus up
+    to ``model.context`` frames where the generator reads earlier frames too, so a rollout
+    equals the same calls made one at a time. ``control`` is (B, Y), or (B, steps, Y) for a control
     per call (a timeline of actions). ``noise(step)`` gives each call's noise (or None);
     ``correct(future)``, if given, replaces each call's output before it is kept and fed back.
     """
-    prior_frames = generator.config.prior
+    prior_frames = generator.config.prior + generator.config.context
     history = seed
     pieces = []
     for step in range(steps):
