@@ -4,9 +4,9 @@ Per folder, model and action, the script rolls out 32 held-out seeds (evenly spa
 scoreboard picks them) for 10 s and prints the mean absolute change of every joint angle from
 one frame to the next (degrees per frame) at each of the chunk's frames, averaged over the
 chunks after the seed, the rollouts and the angles; then the peak phase over the median one.
-The real held-out continuations, cut into chunks the same way, give the reference: real motion
-has no chunks, so its profile is flat (its first phase lower only because the first frame has
-no frame before it). A generator that replays one excursion per call shows peaks at fixed
+The first phase is the step across the seam, from the seed's last frame. The real held-out
+continuations, cut into chunks the same way, give the reference: real motion has no chunks, so
+its profile is flat. A generator that replays one excursion per call shows peaks at fixed
 phases and slows down at every seam; the scoreboard's chunk-locked share counts the same thing
 as a share of variance, this shows where it sits:
 

@@ -35,9 +35,9 @@ def prepared(tmp_path_factory):
     return save_prepared(data, tmp_path_factory.mktemp("data") / "prepared")
 
 
-def _random_generator(seed=0):
+def _random_generator(seed=0, **options):
     torch.manual_seed(seed)
-    g = KinematicGenerator(ModelConfig(kind="kinematic", hidden=16, latent=16, noise=4))
+    g = KinematicGenerator(ModelConfig(kind="kinematic", hidden=16, latent=16, noise=4, **options))
     mean, std = torch.randn(45) * 0.3, torch.rand(45) * 0.3 + 0.05
     g.set_normaliser(mean, std)
     with torch.no_grad():  # large output weights: far from the initial 'hold the pose'
@@ -191,12 +191,7 @@ def test_prefix_corruption_hides_the_seed_from_the_encoder_in_training_only():
 
 
 def _context_generator(context=25):
-    torch.manual_seed(0)
-    g = KinematicGenerator(ModelConfig(kind="kinematic", hidden=16, latent=16, noise=4, context=context))
-    g.set_normaliser(torch.randn(45) * 0.3, torch.rand(45) * 0.3 + 0.05)
-    with torch.no_grad():  # large output weights: far from the initial 'hold the pose'
-        g.decoder_out[-1].weight.normal_(0, 0.5)
-    return g.eval()
+    return _random_generator(context=context)[0].eval()
 
 
 def _bone_lengths(g, normalised):
