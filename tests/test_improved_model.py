@@ -446,6 +446,39 @@ def test_classification_over_the_rollout_judges_each_rollouts_mean_chunk_logits(
         Config.from_toml("improved", ["loss.classification_over='clip'"])
 
 
+def test_shifted_classification_windows_straddle_the_seams_and_the_real_windows_shift_alike(prepared):
+    options = ["loss.classification_windows='shifted'", "loss.classification_target='real'", *SMALL, *ONE_UPDATE]
+    config = Config.from_toml("improved", options)
+    trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    f, chunks = config.model.future, config.train.rollout_chunks
+    batches, real, shifts, drawn, rolled = [], trainer._real, [], trainer._shifts, []
+    trainer._real = lambda: batches.append(real()) or batches[-1]
+    trainer._shifts = lambda batch: shifts.append(drawn(batch)) or shifts[-1]
+    trainer.rollout.register_forward_hook(lambda module, args, out: rolled.append((args[0], out.detach())))
+    seen = []
+    trainer.networks["classifier"].register_forward_hook(lambda module, args, out: seen.append(args[0].detach()))
+    trainer.generator_step(0, False)
+    (prior, future, _), (shift,), ((seeds, fake),), (real_windows, windows) = batches[0], shifts, rolled, seen
+    assert len(shift.unique()) > 1
+    assert drawn(5000).unique().tolist() == list(range(f))  # 0 (the aligned chunk) to f - 1 frames before it
+
+    def expected(before, frames):  # row i's windows start shift[i] frames before each of its chunks
+        sequence = torch.cat([before, frames], 1)
+        p = before.shape[1]
+        return torch.stack([sequence[i, p - s + k * f : p - s + (k + 1) * f] for i, s in enumerate(shift.tolist())
+                            for k in range(chunks)])  # fmt: skip
+
+    assert torch.equal(windows, expected(seeds, fake))
+    assert torch.equal(real_windows, expected(prior, future))
+    assert not torch.equal(windows, fake.reshape(-1, f, fake.shape[-1]))  # not the aligned chunks
+    with pytest.raises(ConfigError, match="loss.classification_windows = 'shifted' applies to train.algorithm"):
+        Config.from_toml("paper", ["loss.classification_windows='shifted'"])
+    with pytest.raises(ConfigError, match="loss.classification_windows must be 'aligned' or 'shifted', got 'x'"):
+        Config.from_toml("improved", ["loss.classification_windows='x'"])
+    with pytest.raises(ConfigError, match="up to model.future - 1 .24. frames into the seed, which has model.prior"):
+        Config.from_toml("improved", ["loss.classification_windows='shifted'", "model.prior=10"])
+
+
 def test_options_of_a_network_the_run_does_not_build_are_refused_not_ignored():
     # the sequence critic exists only for train.algorithm 'rollout': the paper's trainer has its own critic
     with pytest.raises(ConfigError, match="model.critic_projection applies to the sequence critic"):

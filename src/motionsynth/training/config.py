@@ -45,6 +45,9 @@ class LossConfig:
     twin: float = 0.0  # rollout trainer: TAC-GAN's twin classifier, learnt on generated chunks; the generator gains -twin x its CE
     classification_target: str = "label"  # rollout trainer: "label" or "real" (the belief on the real chunk)
     classification_over: str = "chunk"  # rollout trainer: Eq. 11 per "chunk", or on the "rollout"'s mean chunk logits
+    classification_windows: str = (
+        "aligned"  # rollout trainer: Eq. 11 on each call's chunk, or on windows "shifted" across the seams
+    )
     reconstruction: float = 0.0  # rollout trainer: rebuild real windows from their posterior's noise (cVAE-GAN)
     reconstruction_kl: float = 0.01  # the posterior's KL from the standard normal, per unit of loss.reconstruction
     reconstruction_share: float = 0.5  # the share of the rollouts from real seeds whose noise the posterior gives
@@ -69,6 +72,10 @@ class LossConfig:
         if self.classification_over not in ("chunk", "rollout"):
             raise ConfigError(
                 f"loss.classification_over must be 'chunk' or 'rollout', got {self.classification_over!r}"
+            )
+        if self.classification_windows not in ("aligned", "shifted"):
+            raise ConfigError(
+                f"loss.classification_windows must be 'aligned' or 'shifted', got {self.classification_windows!r}"
             )
         for name in ("gradient_penalty", "skeleton", "blend", "classification", "speed", "contact", "spectrum",
                      "diversity", "diversity_bound", "coverage", "twin", "reconstruction", "reconstruction_kl"):  # fmt: skip
@@ -224,6 +231,17 @@ class Config:
                 f"loss.classification_over = {self.loss.classification_over!r} applies to train.algorithm "
                 f"'rollout' only (the chunks of its rollouts), not model.kind {m.kind!r} with train.algorithm "
                 f"{t.algorithm!r}"
+            )
+        if self.loss.classification_windows != "aligned" and not self.rollout_training:
+            raise ConfigError(
+                f"loss.classification_windows = {self.loss.classification_windows!r} applies to train.algorithm "
+                f"'rollout' only (the seams of its rollouts), not model.kind {m.kind!r} with train.algorithm "
+                f"{t.algorithm!r}"
+            )
+        if self.loss.classification_windows == "shifted" and m.prior < m.future - 1:
+            raise ConfigError(
+                f"loss.classification_windows = 'shifted' starts a window up to model.future - 1 ({m.future - 1}) "
+                f"frames into the seed, which has model.prior = {m.prior} frames"
             )
         if t.replay_critic and not (self.rollout_training and t.replay > 0):
             raise ConfigError(

@@ -17,7 +17,9 @@ Differences from Algorithm 1 (training/trainers.py, kept as the paper's):
 - with ``train.critic_seed_frames``, the critic sees only the seed's last frames before the
   rollout, so a replayed seed, which it could tell from a real one, does not decide its score;
 - real sequences are mirrored left/right with probability ``train.mirror``;
-- the classifier (Eq. 11) is applied to every 25-frame chunk;
+- the classifier (Eq. 11) is applied to every 25-frame chunk, or (``loss.classification_windows
+  = "shifted"``) to 25-frame windows that start a random 0-24 frames before each chunk, so
+  that it also judges the seams;
 - the blend term (Eq. 10) can judge every seam of the rollout (``loss.blend_seams``).
 - with ``loss.diversity``, the generator step's second half-batch repeats the first half's
   seeds with other noise, and the diversity-sensitive term (DSGAN) asks each pair to differ:
@@ -242,6 +244,27 @@ class RolloutTrainer(AdversarialTrainer):
         chunks = frames.reshape(-1, f, frames.shape[-1])
         return chunks, control.repeat_interleave(frames.shape[1] // f, dim=0)
 
+    def _shifts(self, batch: int) -> torch.Tensor | None:
+        """``loss.classification_windows = "shifted"``: (B,) how many frames, 0 to model.future - 1,
+        each rollout's classification windows start before its chunks; None when aligned."""
+        if self.config.loss.classification_windows == "aligned":
+            return None
+        return torch.randint(0, self.config.model.future, (batch,), generator=self.random).to(self.context.device)
+
+    def _windows(self, seeds, frames, control, shift: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
+        """The classification term's windows of the frames behind ``seeds`` and their labels, as
+        ``_chunks``: the chunks themselves when ``shift`` is None, else one window of model.future
+        frames per chunk, starting ``shift`` frames before it, so that each window holds a seam
+        (the first one the seam after the seed) and the chunk's ends are judged as its middle."""
+        if shift is None:
+            return self._chunks(frames, control)
+        f, p = self.config.model.future, seeds.shape[1]
+        sequence = torch.cat([seeds, frames], 1)
+        starts = p - shift[:, None] + f * torch.arange(frames.shape[1] // f, device=frames.device)  # (B, chunks)
+        index = (starts[..., None] + torch.arange(f, device=frames.device)).flatten(1)  # (B, chunks x f)
+        windows = sequence.gather(1, index[..., None].expand(-1, -1, sequence.shape[-1]))
+        return self._chunks(windows, control)
+
     def _blend(self, seeds: torch.Tensor, fake: torch.Tensor, unramped: Sequence[torch.Tensor] = ()) -> torch.Tensor:
         """Eq. 10 at the seam after the real seed or (``loss.blend_seams = "every"``) at every
         seam of the rollout, averaged: each chunk's first frame against the frames before it.
@@ -356,14 +379,15 @@ class RolloutTrainer(AdversarialTrainer):
         """(B,) whether each rollout's seed is the real one (not replayed by ``_seeds``)."""
         return (seeds == prior).flatten(1).all(dim=1)
 
-    def _real_beliefs(self, classifier, prior, future, seeds, control: torch.Tensor) -> torch.Tensor:
+    def _real_beliefs(self, classifier, prior, future, seeds, control, shift=None) -> torch.Tensor:
         """``loss.classification_target = "real"``: the classification term's target for each
         chunk of a rollout from a real seed is the control classifier's belief on the real
         window's chunk at the same place, so a generated chunk is asked to be as recognisable
         as the real motion that followed its seed, no more (a still stretch of a lift is
-        ambiguous in the real data too); chunks of replayed seeds keep their one-hot label."""
+        ambiguous in the real data too); chunks of replayed seeds keep their one-hot label. With
+        ``shift`` (``_shifts``), the real windows are shifted as the generated ones are."""
         fresh = self._fresh(prior, seeds).repeat_interleave(self.config.train.rollout_chunks)
-        real_chunks, labels = self._chunks(future, control)
+        real_chunks, labels = self._windows(prior, future, control, shift)
         with torch.no_grad():
             believed = losses.beliefs(classifier(real_chunks), self.fields)
         return torch.where(fresh[:, None], believed, labels)
@@ -406,9 +430,10 @@ class RolloutTrainer(AdversarialTrainer):
                     noise, encoded, kl = self._encoded(prior, future, seeds, control, noise)
                 fake = self._rollout(self.wrapped["rollout"], seeds, control, noise)
                 unramped = generator.unramped_first or ()
-                chunks, labels = self._chunks(fake, control)
+                shift = self._shifts(len(fake))
+                chunks, labels = self._windows(seeds, fake, control, shift)
                 if w.classification_target == "real":
-                    target = self._real_beliefs(classifier, prior, future, seeds, control)
+                    target = self._real_beliefs(classifier, prior, future, seeds, control, shift)
                     judged = losses.soft_classification_loss
                 else:
                     target, judged = labels, losses.classification_loss
