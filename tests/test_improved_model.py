@@ -9,6 +9,7 @@ from motionsynth.core.errors import ShapeError
 from motionsynth.core.skeleton import BML15, bone_lengths
 from motionsynth.data.prepare import PrepareOptions, load_prepared, prepare, save_prepared
 from motionsynth.evaluation import quality
+from motionsynth.evaluation.metrics import joint_angles
 from motionsynth.generation import Synthesizer
 from motionsynth.generation.timeline import Segment, roll
 from motionsynth.models import KinematicGenerator, ModelConfig, SequenceCritic, rollout
@@ -1133,6 +1134,64 @@ def test_coverage_term_asks_each_controls_chunks_to_spread_like_its_real_ones(pr
     assert coverage(still, one) == pytest.approx(float(expected), rel=1e-5)
     assert trainer.generator_step(0, False)["generator/coverage"] > 0.0
     _refused_off_the_rollout_trainer_and_when_negative("coverage")
+
+
+def test_phase_term_asks_each_controls_speed_to_be_the_same_at_every_frame_of_the_chunk(prepared):
+    config = Config.from_toml("improved", ["loss.phase=1.0", "loss.phase_of='position'", *SMALL])
+    trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    prior, _, control = trainer._real()
+    f, chunks = config.model.future, config.train.rollout_chunks
+    last = trainer._metres(prior[:, -1:])  # (B, 1, J, 3)
+
+    def moved(step):  # (chunks x f,) metres per frame along x, the first the seam's step -> normalised rollout
+        along = torch.cumsum(step, 0)[None, :, None, None] * torch.tensor([1.0, 0.0, 0.0])
+        return trainer._normalised(last + along)
+
+    def phase(fake, controls=control):
+        return float(trainer._phase(prior, fake, controls))
+
+    assert phase(moved(torch.full((chunks * f,), 0.02))) < 1e-6  # the same speed at every frame, the seam's too
+    assert (
+        phase(moved(torch.full((chunks * f,), 0.02) * (1 + (torch.arange(chunks * f) < f)))) < 1e-6
+    )  # later chunks slower
+    pulse = torch.zeros(chunks * f)
+    pulse[12::f] = 0.02  # moving at the 13th frame of every chunk only
+
+    def expected(moving):  # the mean square of the log of each frame's speed (+ 1e-4) over their mean
+        profile = torch.where(moving, 0.02 + 1e-4, 1e-4 + 1e-6)  # a still joint's step counts as 1e-6
+        return float((profile.log() - profile.mean().log()).square().mean())
+
+    assert phase(moved(pulse)) == pytest.approx(expected(torch.arange(f) == 12), rel=1e-3)
+    seam = 0.02 * (torch.arange(chunks * f) % f != 0)  # stopping at every seam: a ratio, as costly as a rush
+    assert phase(moved(seam)) == pytest.approx(expected(torch.arange(f) != 0), rel=1e-3)
+    # per control: the pulsed rollouts of one control do not lean on the flat ones of another
+    one = (control == control[:1]).all(dim=1)
+    mixed = torch.where(one[:, None, None], moved(pulse), moved(torch.full((chunks * f,), 0.02)))
+    assert phase(mixed) == pytest.approx(expected(torch.arange(f) == 12) / len(control.unique(dim=0)), rel=1e-3)
+    assert trainer.generator_step(0, False)["generator/phase"] > 0.0
+    _refused_off_the_rollout_trainer_and_when_negative("phase")
+
+
+def test_phase_term_of_joint_angles_reads_the_scoreboards_angles(prepared):
+    config = Config.from_toml("improved", ["loss.phase=1.0", *SMALL])  # of joint angles by default
+    session = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu")))
+    trainer, f = session.trainer, config.model.future
+    prior, future, control = trainer._real()
+    angles = np.radians(joint_angles(trainer._metres(torch.cat([prior[:, -1:], future], 1)).numpy(),
+                                             session.data.skeleton))  # fmt: skip
+    steps = np.abs(np.diff(angles, axis=1)).mean(axis=-1)  # (B, chunks x f), the seam's step first
+    by_phase = steps.reshape(len(steps), -1, f).mean(axis=1)
+    keys = control.numpy()
+    expected = np.mean([
+        np.mean((np.log(p) - np.log(p.mean())) ** 2)
+        for p in (by_phase[(keys == key).all(axis=1)].mean(axis=0) + 1e-4 for key in np.unique(keys, axis=0))
+    ])  # fmt: skip
+    assert float(trainer._phase(prior, future, control)) == pytest.approx(float(expected), rel=1e-3)
+    of_positions = Config.from_toml("improved", ["loss.phase=1.0", "loss.phase_of='position'", *SMALL])
+    positional = _session(of_positions, prepared, trainer.context)
+    assert float(positional.trainer._phase(prior, future, control)) != pytest.approx(float(expected), rel=0.1)
+    with pytest.raises(ConfigError, match="loss.phase_of must be 'position' or 'angle', got 'x'"):
+        Config.from_toml("improved", ["loss.phase_of='x'"])
 
 
 def test_spectrum_distance_is_the_scoreboards_npss():

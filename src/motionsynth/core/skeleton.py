@@ -145,3 +145,18 @@ def _depth(parents: tuple[int, ...], joint: int) -> int:
     while parents[joint] >= 0:
         joint, depth = parents[joint], depth + 1
     return depth
+
+
+def angle_triplets(skeleton) -> list[tuple[int, int, int]]:
+    """(a, joint, b) for every joint between two bones: the angle at ``joint`` between its
+    bones to ``a`` and ``b`` (elbows, knees, shoulders, hips, the neck between head and pelvis)."""
+    neighbours = {j: [] for j in range(skeleton.num_joints)}
+    for parent, child in skeleton.bones:
+        neighbours[parent].append(child)
+        neighbours[child].append(parent)
+    out = []
+    for joint, near in neighbours.items():
+        for i in range(len(near)):
+            for k in range(i + 1, len(near)):
+                out.append((near[i], joint, near[k]))
+    return out

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from motionsynth.core.skeleton import CONTACT_HEIGHT, bone_lengths
+from motionsynth.core.skeleton import CONTACT_HEIGHT, angle_triplets, bone_lengths
 
 
 def bone_length_error(generated: np.ndarray, reference: np.ndarray, bones: Sequence[tuple[int, int]]) -> float:
@@ -72,21 +72,6 @@ def per_second_diagnostics(motion, reference_lengths: np.ndarray | None = None) 
 
 
 # --- Metrics of the evaluation (issue 6). Positions are (N, T, J, 3) in metres, Z up. ---
-
-
-def angle_triplets(skeleton) -> list[tuple[int, int, int]]:
-    """(a, joint, b) for every joint between two bones: the angle at ``joint`` between its
-    bones to ``a`` and ``b`` (elbows, knees, shoulders, hips, the neck between head and pelvis)."""
-    neighbours = {j: [] for j in range(skeleton.num_joints)}
-    for parent, child in skeleton.bones:
-        neighbours[parent].append(child)
-        neighbours[child].append(parent)
-    out = []
-    for joint, near in neighbours.items():
-        for i in range(len(near)):
-            for k in range(i + 1, len(near)):
-                out.append((near[i], joint, near[k]))
-    return out
 
 
 def joint_angles(positions: np.ndarray, skeleton) -> np.ndarray:

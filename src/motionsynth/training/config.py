@@ -39,6 +39,8 @@ class LossConfig:
     contact: float = 0.0  # rollout trainer: ankles sliding on the ground faster than in the real window
     contact_seeds: str = "real"  # rollout trainer: the contact term after "real" seeds only, or "all" seeds
     spectrum: float = 0.0  # rollout trainer: NPSS of each control's rollouts (all seeds) against its real windows
+    phase: float = 0.0  # rollout trainer: each control's mean joint speed at each frame of the chunk, asked to be flat
+    phase_of: str = "angle"  # the phase term's speed: of the joint "angle"s or of the joints' "position"s
     diversity: float = 0.0  # rollout trainer: pairs of rollouts from one seed with other noise should differ (DSGAN)
     diversity_bound: float = 0.5  # the most the diversity term asks for: output / noise distance ratio
     coverage: float = 0.0  # rollout trainer: per control, MMD of generated vs real chunks in the classifier's features
@@ -73,11 +75,13 @@ class LossConfig:
             raise ConfigError(
                 f"loss.classification_over must be 'chunk' or 'rollout', got {self.classification_over!r}"
             )
+        if self.phase_of not in ("position", "angle"):
+            raise ConfigError(f"loss.phase_of must be 'position' or 'angle', got {self.phase_of!r}")
         if self.classification_windows not in ("aligned", "shifted"):
             raise ConfigError(
                 f"loss.classification_windows must be 'aligned' or 'shifted', got {self.classification_windows!r}"
             )
-        for name in ("gradient_penalty", "skeleton", "blend", "classification", "speed", "contact", "spectrum",
+        for name in ("gradient_penalty", "skeleton", "blend", "classification", "speed", "contact", "spectrum", "phase",
                      "diversity", "diversity_bound", "coverage", "twin", "reconstruction", "reconstruction_kl"):  # fmt: skip
             if getattr(self, name) < 0:
                 raise ConfigError(f"loss.{name} must not be negative (a weight of 0 switches it off), got "
@@ -214,7 +218,7 @@ class Config:
                 f"train.rollout_chunks x model.future ({t.rollout_chunks} x {m.future}) must be at least model.prior "
                 f"({m.prior}): replayed seeds are the last prior frames of a rollout (or set train.replay=0)"
             )
-        for term in ("speed", "contact", "spectrum", "diversity", "coverage", "twin", "reconstruction"):
+        for term in ("speed", "contact", "spectrum", "phase", "diversity", "coverage", "twin", "reconstruction"):
             if getattr(self.loss, term) and not self.rollout_training:
                 raise ConfigError(
                     f"loss.{term} applies to train.algorithm 'rollout' only (it judges the rollouts of its "

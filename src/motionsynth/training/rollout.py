@@ -20,7 +20,9 @@ Differences from Algorithm 1 (training/trainers.py, kept as the paper's):
 - the classifier (Eq. 11) is applied to every 25-frame chunk, or (``loss.classification_windows
   = "shifted"``) to 25-frame windows that start a random 0-24 frames before each chunk, so
   that it also judges the seams;
-- the blend term (Eq. 10) can judge every seam of the rollout (``loss.blend_seams``).
+- the blend term (Eq. 10) can judge every seam of the rollout (``loss.blend_seams``);
+- with ``loss.phase``, each control's mean joint speed at each frame of the chunk is asked to
+  be the same at every frame, as it is in real motion, which has no seams.
 - with ``loss.diversity``, the generator step's second half-batch repeats the first half's
   seeds with other noise, and the diversity-sensitive term (DSGAN) asks each pair to differ:
   without it the trained generator all but ignores its noise (docs/improved-model.md).
@@ -61,14 +63,19 @@ class RolloutTrainer(AdversarialTrainer):
         *,
         mirror: Sequence[int],
         ankles: Sequence[int] = (),
+        angles: Sequence[tuple[int, int, int]] = (),
         **networks,
     ) -> None:
         """``networks``: AdversarialTrainer's keywords (bones, mean, std, fields); ``mirror``: the
-        skeleton's left/right joint map; ``ankles``: its ankle joints (``loss.contact``)."""
+        skeleton's left/right joint map; ``ankles``: its ankle joints (``loss.contact``);
+        ``angles``: its joint angles as (a, joint, b) triplets (``loss.phase``)."""
         super().__init__(config, source, context, **networks)
         if config.loss.contact and not ankles:
             raise TrainingError("loss.contact needs a skeleton with ankle joints (left_ankle, right_ankle)")
         self.ankles = list(ankles)
+        if config.loss.phase and config.loss.phase_of == "angle" and not angles:
+            raise TrainingError("loss.phase of joint angles needs the skeleton's angle triplets")
+        self.angles = torch.as_tensor(list(angles), dtype=torch.long, device=context.device).view(-1, 3)
         t = config.train
         expected = config.model.prior + t.rollout_chunks * config.model.future
         if source.prior + source.future != expected:
@@ -356,6 +363,32 @@ class RolloutTrainer(AdversarialTrainer):
                 distances.append(losses.spectrum_distance(*spectra))
         return torch.stack(distances).mean() if distances else fake.new_zeros(())
 
+    def _phase(self, seeds: torch.Tensor, fake: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
+        """``loss.phase``'s term: for each control of the batch's rollouts (all seeds), the mean
+        speed at each of the chunk's frames, over its rollouts' chunks and the joint angles (or,
+        with ``loss.phase_of = "position"``, the joints' positions; the first frame's step is the
+        one across the seam), and the mean square of its log over its mean across the frames,
+        averaged over the controls. Real motion has no seams, so its speed is the same at every
+        frame of a window (benchmarks/bench_chunk_phase.py: within 9 % of its median), while a
+        generator left alone slows at every seam and rushes in the chunk's middle; the term asks
+        only the batch's average at each frame to be flat, not any one rollout."""
+        f = self.config.model.future
+        positions = self._metres(torch.cat([seeds[:, -1:], fake], 1))  # the seam's step first
+        if self.config.loss.phase_of == "angle":
+            u = positions[:, :, self.angles[:, 0]] - positions[:, :, self.angles[:, 1]]
+            v = positions[:, :, self.angles[:, 2]] - positions[:, :, self.angles[:, 1]]
+            sine = torch.linalg.cross(u, v).square().sum(dim=-1).add(1e-12).sqrt()
+            angles = torch.atan2(sine, (u * v).sum(dim=-1))  # (B, 1 + T, A) radians, smooth near 0 and pi
+            steps = angles.diff(dim=1).abs().mean(dim=-1)
+        else:
+            steps = positions.diff(dim=1).square().sum(dim=-1).add(1e-12).sqrt().mean(dim=-1)  # (B, chunks x f)
+        by_phase = steps.view(len(steps), -1, f).mean(dim=1)  # (B, f)
+        distances = []
+        for key in control.unique(dim=0):
+            profile = by_phase[(control == key).all(dim=1)].mean(dim=0) + 1e-4
+            distances.append((profile.log() - profile.mean().log()).square().mean())
+        return torch.stack(distances).mean()
+
     def _coverage(self, classifier, chunks, labels, future, real_control) -> torch.Tensor:
         """``loss.coverage``'s term: for each control of the batch's rollouts, the MMD between
         the control classifier's features of its generated chunks (rollouts from replayed seeds
@@ -453,6 +486,9 @@ class RolloutTrainer(AdversarialTrainer):
                 if w.spectrum:
                     terms["spectrum"] = self._spectrum(fake, future, control, real_control)
                     weights["spectrum"] = w.spectrum
+                if w.phase:
+                    terms["phase"] = self._phase(seeds, fake, control)
+                    weights["phase"] = w.phase
                 if w.coverage:
                     terms["coverage"] = self._coverage(classifier, chunks, labels, future, real_control)
                     weights["coverage"] = w.coverage

@@ -31,7 +31,7 @@ from tqdm import tqdm
 from motionsynth.core.atomic import write_bytes_atomic
 from motionsynth.core.errors import ConfigError, MotionsynthError
 from motionsynth.core.progress import PlainProgress
-from motionsynth.core.skeleton import Skeleton
+from motionsynth.core.skeleton import Skeleton, angle_triplets
 from motionsynth.data.dataset import ControlSpec, pose_sequences_to_motions
 from motionsynth.data.normalise import Normaliser
 from motionsynth.data.prepare import PreparedData, load_prepared
@@ -127,8 +127,9 @@ def _session(config: Config, data_path: Path, context: Context) -> Session:
         trainer: Trainer = SupervisedTrainer(config, source, context)
     elif config.rollout_training:
         trainer = RolloutTrainer(
-            config, source, context, mirror=data.skeleton.mirror, ankles=data.skeleton.ankles, **networks
-        )
+            config, source, context, mirror=data.skeleton.mirror, ankles=data.skeleton.ankles,
+            angles=angle_triplets(data.skeleton), **networks,
+        )  # fmt: skip
     else:
         trainer = AdversarialTrainer(config, source, context, **networks)
     return Session(config, data, spec, source, trainer, context)
