@@ -47,9 +47,7 @@ class LossConfig:
     twin: float = 0.0  # rollout trainer: TAC-GAN's twin classifier, learnt on generated chunks; the generator gains -twin x its CE
     classification_target: str = "label"  # rollout trainer: "label" or "real" (the belief on the real chunk)
     classification_over: str = "chunk"  # rollout trainer: Eq. 11 per "chunk", or on the "rollout"'s mean chunk logits
-    classification_windows: str = (
-        "aligned"  # rollout trainer: Eq. 11 on each call's chunk, or on windows "shifted" across the seams
-    )
+    classification_windows: str = "aligned"  # rollout trainer: Eq. 11 on each chunk, or on windows "shifted" over seams
     reconstruction: float = 0.0  # rollout trainer: rebuild real windows from their posterior's noise (cVAE-GAN)
     reconstruction_kl: float = 0.01  # the posterior's KL from the standard normal, per unit of loss.reconstruction
     reconstruction_share: float = 0.5  # the share of the rollouts from real seeds whose noise the posterior gives
