@@ -222,24 +222,16 @@ class Config:
                     f"loss.{term} applies to train.algorithm 'rollout' only (it judges the rollouts of its "
                     f"generator step), not model.kind {m.kind!r} with train.algorithm {t.algorithm!r}"
                 )
-        if self.loss.classification_target != "label" and not self.rollout_training:
-            raise ConfigError(
-                f"loss.classification_target = {self.loss.classification_target!r} applies to train.algorithm "
-                f"'rollout' only (its targets are the real windows of its rollouts), not model.kind {m.kind!r} "
-                f"with train.algorithm {t.algorithm!r}"
-            )
-        if self.loss.classification_over != "chunk" and not self.rollout_training:
-            raise ConfigError(
-                f"loss.classification_over = {self.loss.classification_over!r} applies to train.algorithm "
-                f"'rollout' only (the chunks of its rollouts), not model.kind {m.kind!r} with train.algorithm "
-                f"{t.algorithm!r}"
-            )
-        if self.loss.classification_windows != "aligned" and not self.rollout_training:
-            raise ConfigError(
-                f"loss.classification_windows = {self.loss.classification_windows!r} applies to train.algorithm "
-                f"'rollout' only (the seams of its rollouts), not model.kind {m.kind!r} with train.algorithm "
-                f"{t.algorithm!r}"
-            )
+        for key, default, reason in (
+            ("classification_target", "label", "its targets are the real windows of its rollouts"),
+            ("classification_over", "chunk", "the chunks of its rollouts"),
+            ("classification_windows", "aligned", "the seams of its rollouts"),
+        ):
+            if getattr(self.loss, key) != default and not self.rollout_training:
+                raise ConfigError(
+                    f"loss.{key} = {getattr(self.loss, key)!r} applies to train.algorithm 'rollout' only ({reason}), "
+                    f"not model.kind {m.kind!r} with train.algorithm {t.algorithm!r}"
+                )
         if self.loss.classification_windows == "shifted" and m.prior < m.future - 1:
             raise ConfigError(
                 f"loss.classification_windows = 'shifted' starts a window up to model.future - 1 ({m.future - 1}) "

@@ -51,6 +51,12 @@ from motionsynth.training.source import PairSource
 from motionsynth.training.trainers import AdversarialTrainer, _finite, _frozen, _gradient_norm, average_updates
 
 
+def _length(vectors: torch.Tensor) -> torch.Tensor:
+    """The Euclidean length over the last axis, with a finite gradient at zero (a joint that
+    does not move, bones in line)."""
+    return vectors.square().sum(dim=-1).add(1e-12).sqrt()
+
+
 class RolloutTrainer(AdversarialTrainer):
     kind = "rollout"
     critic_class = SequenceCritic
@@ -328,7 +334,7 @@ class RolloutTrainer(AdversarialTrainer):
             feet = self._metres(torch.cat([seed[:, -1:], frames], 1))[:, :, self.ankles]  # the seam's step first
             low = feet[..., 2] - ground[:, None, None] < CONTACT_HEIGHT
             contact = (low[:, 1:] & low[:, :-1]).to(feet.dtype)
-            steps = (feet[:, 1:, :, :2] - feet[:, :-1, :, :2]).square().sum(dim=-1).add(1e-12).sqrt()
+            steps = _length(feet[:, 1:, :, :2] - feet[:, :-1, :, :2])
             return 100.0 * (contact * steps).mean(dim=(1, 2))
 
         everywhere = self.config.loss.contact_seeds == "all"
@@ -377,11 +383,11 @@ class RolloutTrainer(AdversarialTrainer):
         if self.config.loss.phase_of == "angle":
             u = positions[:, :, self.angles[:, 0]] - positions[:, :, self.angles[:, 1]]
             v = positions[:, :, self.angles[:, 2]] - positions[:, :, self.angles[:, 1]]
-            sine = torch.linalg.cross(u, v).square().sum(dim=-1).add(1e-12).sqrt()
+            sine = _length(torch.linalg.cross(u, v))
             angles = torch.atan2(sine, (u * v).sum(dim=-1))  # (B, 1 + T, A) radians, smooth near 0 and pi
             steps = angles.diff(dim=1).abs().mean(dim=-1)
         else:
-            steps = positions.diff(dim=1).square().sum(dim=-1).add(1e-12).sqrt().mean(dim=-1)  # (B, chunks x f)
+            steps = _length(positions.diff(dim=1)).mean(dim=-1)  # (B, chunks x f)
         by_phase = steps.view(len(steps), -1, f).mean(dim=1)  # (B, f)
         distances = []
         for key in control.unique(dim=0):
