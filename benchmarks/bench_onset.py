@@ -1,0 +1,81 @@
+"""How soon does a generator set off from a still seed? From `motionsynth compare` folders.
+
+Per folder, model and action, the script takes the held-out windows whose seeds end stillest
+(the quarter with the lowest mean joint speed over the seed's last 10 frames) and continues
+each from its seed with the model, as the scoreboard's short horizon does (a window's length).
+It prints, at several frames after the seed, how far the body has moved from the seed's last
+pose (the joint that has moved furthest, metres, averaged over the windows), real continuations
+first; then, over all the held-out windows of the action, the share of continuations in which
+no joint ever moves 0.25 m from the seed's last pose ("stays put"). A generator that waits too
+long after a still seed turns stretches of standing about into whole clips of it, and a
+classifier trained on its clips learns standing about as whichever action stands about most
+(docs/improved-model.md, "How soon the generator sets off"):
+
+    python benchmarks/bench_onset.py DIR [DIR ...] [--model improved]
+
+Nothing in the folders changes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from bench_cas_gap import compare_folder
+from motionsynth.evaluation.scoreboard import action_index
+from motionsynth.generation.synthesizer import generate_for_windows
+
+FRAMES = (5, 10, 20, 35, 50, 75, 100)  # after the seed, 1-based
+PUT = 0.25  # metres: a continuation whose joints all stay this close to the seed's last pose stays put
+
+
+def moved(clips: np.ndarray, last: np.ndarray) -> np.ndarray:
+    """(N, T, J, 3) continuations and (N, J, 3) seed end poses -> (N, T) the largest joint
+    displacement from the seed's end pose at each frame, metres."""
+    return np.linalg.norm(clips - last[:, None], axis=-1).max(axis=-1)
+
+
+def stillest(windows: np.ndarray, prior: int, share: float = 0.25) -> np.ndarray:
+    """Positions in ``windows`` (N, W, J, 3) of the ``share`` whose seeds end stillest (mean
+    joint speed over the seed's last 10 frames)."""
+    end = windows[:, prior - 10 : prior]
+    speed = np.linalg.norm(np.diff(end, axis=1), axis=-1).mean(axis=(1, 2))
+    return np.flatnonzero(speed <= np.quantile(speed, share))
+
+
+def _row(name: str, displacement: np.ndarray) -> str:
+    at = [f"{displacement[:, f - 1].mean():5.2f}" for f in FRAMES if f <= displacement.shape[1]]
+    return f"  {name:9s} " + " ".join(at)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("folders", type=Path, nargs="+", help="finished `motionsynth compare --out` folders")
+    parser.add_argument("--model", action="append", help="a model's name in them (default: all)")
+    args = parser.parse_args()
+    for folder in args.folders:
+        board = json.loads((folder / "scoreboard.json").read_text())
+        for model in args.model or list(board["runs"]):
+            _, prepared, _, synthesizer, _ = compare_folder(folder, model)
+            prior = synthesizer.config.model.prior
+            print(f"{folder.name} {model}: largest joint displacement from the seed's end pose (m), after still seeds")
+            print(f"  {'frame':9s} " + " ".join(f"{f:5d}" for f in FRAMES))
+            for action, index in action_index(prepared, prepared.select("test")).items():
+                windows = prepared.windows[index]
+                generated = generate_for_windows(synthesizer, prepared, index, seed=7)
+                last = windows[:, prior - 1]
+                real_moved, own_moved = moved(windows[:, prior:], last), moved(generated, last)
+                still = stillest(windows, prior)
+                print(
+                    f" {action} ({len(still)} of {len(index)} seeds); stays put: real "
+                    f"{np.mean(real_moved.max(axis=1) < PUT):.2f}, {model} {np.mean(own_moved.max(axis=1) < PUT):.2f}"
+                )
+                print(_row("real", real_moved[still]))
+                print(_row(model, own_moved[still]))
+
+
+if __name__ == "__main__":
+    main()
