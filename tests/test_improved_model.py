@@ -1172,6 +1172,42 @@ def test_phase_term_asks_each_controls_speed_to_be_the_same_at_every_frame_of_th
     _refused_off_the_rollout_trainer_and_when_negative("phase")
 
 
+def test_phase_term_on_named_labels_judges_only_their_controls(prepared):
+    def trainer_for(*settings):
+        config = Config.from_toml("improved", ["loss.phase=1.0", "loss.phase_of='position'", *settings, *SMALL])
+        return _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+
+    everyone, on_knock = trainer_for(), trainer_for("loss.phase_on=['knock']")
+    knock = on_knock.config.loss.phase_channels
+    assert len(knock) == 1 and everyone.config.loss.phase_channels == ()
+    prior, _, control = on_knock._real()
+    control = control.clone()
+    control[: len(control) // 2] = 0.0
+    control[: len(control) // 2, knock[0]] = 1.0  # half the batch knocks, whatever the sampler drew
+    knocks = control[:, knock[0]] > 0
+    f, chunks = on_knock.config.model.future, on_knock.config.train.rollout_chunks
+    last = on_knock._metres(prior[:, -1:])
+    pulse = torch.zeros(chunks * f)
+    pulse[12::f] = 0.02  # moving at the 13th frame of every chunk only
+    flat = torch.full((chunks * f,), 0.02)
+
+    def moved(step):
+        return on_knock._normalised(last + torch.cumsum(step, 0)[None, :, None, None] * torch.tensor([1.0, 0.0, 0.0]))
+
+    knocks_pulse = torch.where(knocks[:, None, None], moved(pulse), moved(flat))
+    others_pulse = torch.where(knocks[:, None, None], moved(flat), moved(pulse))
+    alone = float(on_knock._phase(prior, moved(pulse), control))  # the knocks' pulse, judged alone
+    assert alone > 0.1
+    assert float(on_knock._phase(prior, knocks_pulse, control)) == pytest.approx(alone, rel=1e-6)
+    assert float(on_knock._phase(prior, others_pulse, control)) < 1e-9  # the other actions' pulses are not judged
+    assert float(everyone._phase(prior, others_pulse, control)) > 0.0  # without phase_on they are
+    assert float(on_knock._phase(prior, moved(pulse), control[~knocks])) == 0.0  # no knock in the batch
+    with pytest.warns(UserWarning, match="loss.phase_on: this data has no label 'dance'"):
+        trainer_for("loss.phase_on=['dance']")
+    with pytest.raises(ConfigError, match="loss.phase_on names the labels the phase term judges"):
+        Config.from_toml("improved", ["loss.phase_on=['knock']"])
+
+
 def test_phase_term_of_joint_angles_reads_the_scoreboards_angles(prepared):
     config = Config.from_toml("improved", ["loss.phase=1.0", *SMALL])  # of joint angles by default
     session = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu")))

@@ -41,6 +41,8 @@ class LossConfig:
     spectrum: float = 0.0  # rollout trainer: NPSS of each control's rollouts (all seeds) against its real windows
     phase: float = 0.0  # rollout trainer: each control's mean joint speed at each frame of the chunk, asked to be flat
     phase_of: str = "angle"  # the phase term's speed: of the joint "angle"s or of the joints' "position"s
+    phase_on: tuple[str, ...] = ()  # the labels whose rollouts the phase term judges; () = every control
+    phase_channels: tuple[int, ...] = ()  # from phase_on and the data: the control channels of its labels
     diversity: float = 0.0  # rollout trainer: pairs of rollouts from one seed with other noise should differ (DSGAN)
     diversity_bound: float = 0.5  # the most the diversity term asks for: output / noise distance ratio
     coverage: float = 0.0  # rollout trainer: per control, MMD of generated vs real chunks in the classifier's features
@@ -75,6 +77,11 @@ class LossConfig:
             )
         if self.phase_of not in ("position", "angle"):
             raise ConfigError(f"loss.phase_of must be 'position' or 'angle', got {self.phase_of!r}")
+        if self.phase_on and not self.phase:
+            raise ConfigError(
+                f"loss.phase_on names the labels the phase term judges ({', '.join(self.phase_on)}), "
+                "but loss.phase is 0: set loss.phase above 0 too"
+            )
         if self.classification_windows not in ("aligned", "shifted"):
             raise ConfigError(
                 f"loss.classification_windows must be 'aligned' or 'shifted', got {self.classification_windows!r}"

@@ -82,6 +82,7 @@ class RolloutTrainer(AdversarialTrainer):
         if config.loss.phase and config.loss.phase_of == "angle" and not angles:
             raise TrainingError("loss.phase of joint angles needs the skeleton's angle triplets")
         self.angles = torch.as_tensor(list(angles), dtype=torch.long, device=context.device).view(-1, 3)
+        self.phase_channels = torch.as_tensor(config.loss.phase_channels, dtype=torch.long, device=context.device)
         t = config.train
         expected = config.model.prior + t.rollout_chunks * config.model.future
         if source.prior + source.future != expected:
@@ -377,7 +378,9 @@ class RolloutTrainer(AdversarialTrainer):
         averaged over the controls. Real motion has no seams, so its speed is the same at every
         frame of a window (benchmarks/bench_chunk_phase.py: within 9 % of its median), while a
         generator left alone slows at every seam and rushes in the chunk's middle; the term asks
-        only the batch's average at each frame to be flat, not any one rollout."""
+        only the batch's average at each frame to be flat, not any one rollout. With
+        ``loss.phase_on``, only the controls with one of its labels on (``loss.phase_channels``,
+        filled from the data) are judged; 0 when the batch has none."""
         f = self.config.model.future
         positions = self._metres(torch.cat([seeds[:, -1:], fake], 1))  # the seam's step first
         if self.config.loss.phase_of == "angle":
@@ -391,9 +394,11 @@ class RolloutTrainer(AdversarialTrainer):
         by_phase = steps.view(len(steps), -1, f).mean(dim=1)  # (B, f)
         distances = []
         for key in control.unique(dim=0):
+            if self.config.loss.phase_on and not (key[self.phase_channels] > 0).any():
+                continue
             profile = by_phase[(control == key).all(dim=1)].mean(dim=0) + 1e-4
             distances.append((profile.log() - profile.mean().log()).square().mean())
-        return torch.stack(distances).mean()
+        return torch.stack(distances).mean() if distances else by_phase.new_zeros(())
 
     def _coverage(self, classifier, chunks, labels, future, real_control) -> torch.Tensor:
         """``loss.coverage``'s term: for each control of the batch's rollouts, the MMD between

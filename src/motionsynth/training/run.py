@@ -76,6 +76,9 @@ def fit_to_data(config: Config, data: PreparedData) -> tuple[Config, ControlSpec
     if config.model.smoothing_by:
         per_channel = control_smoothing(config.model.smoothing_by, spec)
         config = replace(config, model=replace(config.model, control_smoothing=per_channel))
+    if config.loss.phase_on:
+        channels = tuple(sorted(sum(label_channels(config.loss.phase_on, spec, "loss.phase_on"), [])))
+        config = replace(config, loss=replace(config.loss, phase_channels=channels))
     future = config.model.future * (config.train.rollout_chunks if config.rollout_training else 1)
     if config.model.prior + future > data.windows.shape[1]:
         raise ConfigError(
@@ -89,26 +92,34 @@ def fit_to_data(config: Config, data: PreparedData) -> tuple[Config, ControlSpec
     return config, spec, future
 
 
-def control_smoothing(items: tuple[str, ...], spec: ControlSpec) -> tuple[float, ...]:
-    """``model.smoothing_by``'s "label=sigma" items -> a sigma per control channel (-1 where
-    no item names that channel's label). An item whose label the data has not is skipped with
-    a warning that lists the data's labels: a preset cannot know a user's labels."""
-    per_channel, absent = [-1.0] * spec.size, []
-    for item in items:
-        label, sigma = label_smoothing(item)
-        hits = [
-            block.start + spec.vocab[f].index(label) for f, block in spec.slices().items() if label in spec.vocab[f]
-        ]
-        absent += [label] if not hits else []
-        for channel in hits:
-            per_channel[channel] = sigma
+def label_channels(labels, spec: ControlSpec, key: str) -> list[list[int]]:
+    """Each label's control channels (in every field that has it). A label the data has not
+    gets none, with one warning that names ``key`` and lists the data's labels: a preset cannot
+    know a user's labels."""
+    found = [
+        [block.start + spec.vocab[f].index(label) for f, block in spec.slices().items() if label in spec.vocab[f]]
+        for label in labels
+    ]
+    absent = [label for label, hits in zip(labels, found) if not hits]
     if absent:
         known = ", ".join(v for f in spec.fields for v in spec.vocab[f])
         warnings.warn(
-            f"model.smoothing_by: this data has no label {', '.join(map(repr, absent))}, so "
+            f"{key}: this data has no label {', '.join(map(repr, absent))}, so "
             f"{'that item is' if len(absent) == 1 else 'those items are'} skipped; the labels are: {known}",
-            stacklevel=2,
+            stacklevel=3,
         )
+    return found
+
+
+def control_smoothing(items: tuple[str, ...], spec: ControlSpec) -> tuple[float, ...]:
+    """``model.smoothing_by``'s "label=sigma" items -> a sigma per control channel (-1 where
+    no item names that channel's label; an item whose label the data has not is skipped with
+    a warning, :func:`label_channels`)."""
+    per_channel = [-1.0] * spec.size
+    parsed = [label_smoothing(item) for item in items]
+    for (_, sigma), hits in zip(parsed, label_channels([label for label, _ in parsed], spec, "model.smoothing_by")):
+        for channel in hits:
+            per_channel[channel] = sigma
     return tuple(per_channel)
 
 
