@@ -1,5 +1,7 @@
 """The improved model: skeleton-exact generator, sequence critic, rollout trainer, EMA decay."""
 
+import json
+
 import numpy as np
 import pytest
 import torch
@@ -1180,6 +1182,8 @@ def test_phase_term_on_named_labels_judges_only_their_controls(prepared):
     everyone, on_knock = trainer_for(), trainer_for("loss.phase_on=['knock']")
     knock = on_knock.config.loss.phase_channels
     assert len(knock) == 1 and everyone.config.loss.phase_channels == ()
+    reread = Config.from_dict(json.loads(on_knock.config.to_json()))  # as a run's config.json reads back
+    assert reread == on_knock.config
     prior, _, control = on_knock._real()
     control = control.clone()
     control[: len(control) // 2] = 0.0

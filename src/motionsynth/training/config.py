@@ -379,6 +379,9 @@ def _coerce(value: Any, hint: Any, key: str) -> Any:
             isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
         ):
             return tuple(float(v) for v in value)
+    elif getattr(hint, "__origin__", None) is tuple and hint.__args__[0] is int:
+        if isinstance(value, (list, tuple)) and all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+            return tuple(value)
     elif getattr(hint, "__origin__", None) is tuple:
         if isinstance(value, str):
             value = [v.strip() for v in value.split(",") if v.strip()]
