@@ -9,9 +9,13 @@ first; then, over all the held-out windows of the action, the share of continuat
 no joint ever moves 0.25 m from the seed's last pose ("stays put"). A generator that waits too
 long after a still seed turns stretches of standing about into whole clips of it, and a
 classifier trained on its clips learns standing about as whichever action stands about most
-(docs/improved-model.md, "How soon the generator sets off"):
+(docs/improved-model.md, "How soon the generator sets off"). With ``--cas`` it also trains
+the scoreboard's CAS classifiers (its seeds, its classifier, its cached real-trained side) on
+the clips generated from the training seeds twice, with and without the continuations that
+stay put, and prints both scores and the recall of the real held-out clips that stay put and
+that move (takes a few minutes per model):
 
-    python benchmarks/bench_onset.py DIR [DIR ...] [--model improved]
+    python benchmarks/bench_onset.py DIR [DIR ...] [--model improved] [--cas]
 
 Nothing in the folders changes.
 """
@@ -25,8 +29,11 @@ from pathlib import Path
 import numpy as np
 
 from bench_cas_gap import compare_folder
-from motionsynth.evaluation.scoreboard import action_index
+from motionsynth.data.synthetic.library import cache_dir
+from motionsynth.evaluation.recogniser import flat
+from motionsynth.evaluation.scoreboard import action_index, trained_only_on
 from motionsynth.generation.synthesizer import generate_for_windows
+from motionsynth.workflows.compare import _cas_reference
 
 FRAMES = (5, 10, 20, 35, 50, 75, 100)  # after the seed, 1-based
 PUT = 0.25  # metres: a continuation whose joints all stay this close to the seed's last pose stays put
@@ -51,15 +58,42 @@ def _row(name: str, displacement: np.ndarray) -> str:
     return f"  {name:9s} " + " ".join(at)
 
 
+def cas_without_put(preset, prepared, synthesizer, evaluator) -> None:
+    """The CAS of the scoreboard's classifiers trained on the generated training clips, with
+    and without those that stay put, and their recall of the real held-out clips that stay put
+    and that move, per arm action."""
+    prior = synthesizer.config.model.prior
+    test, train = prepared.select("test"), prepared.select("train")
+    reference = _cas_reference(prepared, train, test, prior, evaluator, preset, cache_dir())
+    generated = generate_for_windows(synthesizer, prepared, train, seed=7)  # as the scoreboard's CAS
+    labels = evaluator.labels(prepared.labels["action"][train])
+    y = evaluator.labels(prepared.labels["action"][test])
+    put = moved(generated, prepared.windows[train, prior - 1]).max(axis=1) < PUT
+    real_put = moved(prepared.windows[test, prior:], prepared.windows[test, prior - 1]).max(axis=1) < PUT
+    real = flat(prepared.windows[test, prior:])
+    for name, keep in (("all generated clips", np.ones(len(put), bool)), ("without those that stay put", ~put)):
+        predicted = trained_only_on(
+            flat(generated[keep]), labels[keep], real, y, evaluator.classes, preset.classifier, reference["seeds"]
+        )
+        accuracy = np.mean([np.mean(p == y) for p in predicted])
+        print(f"  CAS, {name}: {accuracy / reference['accuracy']:.3f}")
+        for c, action in enumerate(evaluator.classes):
+            if action == "walk":
+                continue
+            recall = [np.mean([np.mean(p[(y == c) & m] == c) for p in predicted]) for m in (real_put, ~real_put)]
+            print(f"    real {action}: recall of those that stay put {recall[0]:.2f}, that move {recall[1]:.2f}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("folders", type=Path, nargs="+", help="finished `motionsynth compare --out` folders")
     parser.add_argument("--model", action="append", help="a model's name in them (default: all)")
+    parser.add_argument("--cas", action="store_true", help="also CAS with and without the clips that stay put")
     args = parser.parse_args()
     for folder in args.folders:
         board = json.loads((folder / "scoreboard.json").read_text())
         for model in args.model or list(board["runs"]):
-            _, prepared, _, synthesizer, _ = compare_folder(folder, model)
+            preset, prepared, _, synthesizer, evaluator = compare_folder(folder, model)
             prior = synthesizer.config.model.prior
             print(f"{folder.name} {model}: largest joint displacement from the seed's end pose (m), after still seeds")
             print(f"  {'frame':9s} " + " ".join(f"{f:5d}" for f in FRAMES))
@@ -75,6 +109,8 @@ def main() -> None:
                 )
                 print(_row("real", real_moved[still]))
                 print(_row(model, own_moved[still]))
+            if args.cas:
+                cas_without_put(preset, prepared, synthesizer, evaluator)
 
 
 if __name__ == "__main__":
