@@ -31,7 +31,7 @@ import numpy as np
 from bench_cas_gap import compare_folder
 from motionsynth.data.synthetic.library import cache_dir
 from motionsynth.evaluation.recogniser import flat
-from motionsynth.evaluation.scoreboard import action_index, trained_only_on
+from motionsynth.evaluation.scoreboard import _mean_scores, action_index, trained_only_on
 from motionsynth.generation.synthesizer import generate_for_windows
 from motionsynth.workflows.compare import _cas_reference
 
@@ -75,7 +75,7 @@ def cas_without_put(preset, prepared, synthesizer, evaluator) -> None:
         predicted = trained_only_on(
             flat(generated[keep]), labels[keep], real, y, evaluator.classes, preset.classifier, reference["seeds"]
         )
-        accuracy = np.mean([np.mean(p == y) for p in predicted])
+        accuracy = _mean_scores(predicted, y, evaluator.classes)["accuracy"]
         print(f"  CAS, {name}: {accuracy / reference['accuracy']:.3f}")
         for c, action in enumerate(evaluator.classes):
             if action == "walk":
