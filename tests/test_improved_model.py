@@ -16,7 +16,7 @@ from motionsynth.generation import Synthesizer
 from motionsynth.generation.timeline import Segment, roll
 from motionsynth.models import KinematicGenerator, ModelConfig, SequenceCritic, rollout
 from motionsynth.models.kinematic import tree_order
-from motionsynth.models.posterior import PosteriorEncoder, kl_to_standard_normal
+from motionsynth.models.posterior import PosteriorEncoder, kl_between, kl_to_standard_normal
 from motionsynth.training import losses
 from motionsynth.training.checkpoint import latest_checkpoint, load_checkpoint
 from motionsynth.training.config import Config
@@ -1090,6 +1090,71 @@ def test_reconstruction_term_rebuilds_real_windows_from_the_posteriors_noise_aft
         Config.from_toml("improved", ["loss.reconstruction=1.0", "model.noise=0"])
     with pytest.raises(ConfigError, match=r"loss.reconstruction_share must be within \[0, 1\], got 1.5"):
         Config.from_toml("improved", ["loss.reconstruction_share=1.5"])
+
+
+def test_learned_prior_draws_each_calls_noise_from_its_seeds_gaussian_and_keeps_given_codes():
+    plain, mean, std = _random_generator(seed=3)
+    learned, _, _ = _random_generator(seed=3, learned_prior=True)
+    learned.load_state_dict(plain.state_dict(), strict=False)  # the same networks, and a prior head
+    seed, control, eps = torch.randn(6, 25, 45), torch.eye(4)[[0, 1, 2, 3, 0, 1]], torch.randn(6, 4)
+    with torch.no_grad():
+        assert torch.allclose(learned(seed, control, eps), plain(seed, control, eps))  # it starts as N(0, I)
+        learned.prior_head[-1].bias.copy_(torch.tensor([3.0, -1.0, 0.0, 2.0, *[2 * np.log(2.0)] * 4]))
+        moved = learned(seed, control, eps)
+        assert torch.allclose(moved, plain(seed, control, torch.tensor([3.0, -1.0, 0.0, 2.0]) + 2.0 * eps), atol=1e-5)
+        assert not torch.allclose(moved, plain(seed, control, eps), atol=1e-3)
+        learned.given_codes, learned.recorded_priors = torch.tensor([True, False] * 3), []
+        kept = learned(seed, control, eps)
+        recorded = learned.recorded_priors
+    assert torch.allclose(kept[::2], plain(seed, control, eps)[::2], atol=1e-5)  # given codes are used as they are
+    assert torch.allclose(kept[1::2], moved[1::2], atol=1e-5)
+    assert len(recorded) == 1 and torch.allclose(recorded[0][0], torch.tensor([3.0, -1.0, 0.0, 2.0]).expand(6, 4))
+    assert torch.allclose(recorded[0][1], torch.tensor(2 * np.log(2.0), dtype=torch.float32))
+    m, v, pm, pv = (
+        torch.tensor([[1.0, 0.0]]),
+        torch.tensor([[0.5, 0.0]]),
+        torch.tensor([[0.0, 2.0]]),
+        torch.tensor([[0.0, 1.0]]),
+    )
+    expected = 0.5 * (np.exp(0.5) + 1.0 - 1.0 - 0.5) + 0.5 * (np.exp(-1.0) + 4.0 / np.e - 1.0 + 1.0)
+    assert float(kl_between(m, v, pm, pv)) == pytest.approx(expected, rel=1e-5)
+    assert torch.allclose(kl_between(m, v, torch.zeros(1, 2), torch.zeros(1, 2)), kl_to_standard_normal(m, v))
+    with pytest.raises(ConfigError, match="model.learned_prior needs model.noise > 0"):
+        ModelConfig(kind="kinematic", noise=0, learned_prior=True)
+    with pytest.raises(ConfigError, match="model.learned_prior applies to the kinematic generator only"):
+        ModelConfig(kind="attention", learned_prior=True)
+    with pytest.raises(ConfigError, match="model.learned_prior learns its Gaussian .* needs loss.reconstruction > 0"):
+        Config.from_toml("improved", ["model.learned_prior=true", "loss.reconstruction=0.0"])
+
+
+def test_learned_prior_learns_from_the_kl_of_the_encoded_rollouts_only(prepared):
+    options = [
+        "model.learned_prior=true",
+        "loss.reconstruction=2.0",
+        "loss.reconstruction_share=1.0",
+        "train.replay=0.0",
+    ]
+    trainer = _session(Config.from_toml("improved", [*options, *SMALL, *ONE_UPDATE]), prepared,
+                       Context(0, 1, torch.device("cpu"))).trainer  # fmt: skip
+    generator, posterior = trainer.networks["generator"], trainer.networks["posterior"]
+    n = generator.config.noise
+    with torch.no_grad():  # the posterior at 1 (spread e^-4), the prior at -1 (spread 1)
+        posterior.out.weight.zero_()
+        posterior.out.bias.copy_(torch.cat([torch.full((n,), 1.0), torch.full((n,), -4.0)]))
+        generator.prior_head[-1].bias.copy_(torch.cat([torch.full((n,), -1.0), torch.zeros(n)]))
+    head = [p.detach().clone() for p in generator.prior_head.parameters()]
+    terms = trainer.generator_step(0, False)
+    expected = float(kl_between(torch.ones(n), torch.full((n,), -4.0), -torch.ones(n), torch.zeros(n)))
+    assert terms["generator/kl"] == pytest.approx(expected, rel=1e-4)  # from the prior of every call, not N(0, I)
+    assert generator.given_codes is None and generator.recorded_priors is None  # nothing left set
+    moved = [not torch.equal(a, b) for a, b in zip(head, generator.prior_head.parameters())]
+    assert any(moved)  # the KL moves the head
+    none_encoded = Config.from_toml("improved", [*options[:2], "loss.reconstruction_share=0.0", *SMALL, *ONE_UPDATE])
+    trainer = _session(none_encoded, prepared, Context(0, 1, torch.device("cpu"))).trainer
+    generator = trainer.networks["generator"]
+    head = [p.detach().clone() for p in generator.prior_head.parameters()]
+    trainer.generator_step(0, False)  # the adversarial and other terms alone: the head stays where it was
+    assert all(torch.equal(a, b) for a, b in zip(head, generator.prior_head.parameters()))
 
 
 def test_mmd_is_zero_for_one_set_and_grows_as_the_sets_part():

@@ -23,6 +23,7 @@ KINEMATIC_ONLY = (
     "prefix_noise",
     "prefix_dropout",
     "context",
+    "learned_prior",
 )
 
 
@@ -70,6 +71,7 @@ class ModelConfig:
     prefix_noise: float = 0.0  # kinematic generator, in training: noise (normalised units) on the seed the encoder sees
     prefix_dropout: float = 0.0  # kinematic generator, in training: chance that a seed frame the encoder sees is zeros
     context: int = 0  # kinematic generator: frames before the seed its encoder reads too, where there are; 0 = off
+    learned_prior: bool = False  # kinematic generator: its noise drawn from a Gaussian it learns from the seed's code
 
     @property
     def noise_inputs(self) -> int:
@@ -134,6 +136,8 @@ class ModelConfig:
             raise ConfigError(f"model.context must be between 0 (off) and 500 frames, got {self.context}")
         if self.noise < 0:
             raise ConfigError(f"model.noise must not be negative, got {self.noise}")
+        if self.learned_prior and not self.noise:
+            raise ConfigError("model.learned_prior needs model.noise > 0 (the noise it learns to draw)")
         if self.prior < 4:
             raise ConfigError(
                 f"model.prior must be at least 4 frames (the encoder's stride-2 convolution), got {self.prior}"

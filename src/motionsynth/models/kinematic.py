@@ -72,7 +72,8 @@ class KinematicGenerator(AttentionGenerator):
     the pose the output is built from, and the bone lengths, stay the
     seed's own, so the motion still starts exactly where the seed ends. ``context`` lets the
     encoder read earlier frames of a rollout too (the base class's ``encode``); the output is
-    still built from the last ``prior`` frames.
+    still built from the last ``prior`` frames. ``learned_prior`` draws the bottleneck noise from a
+    Gaussian read from the seed (``_drawn``) instead of the standard normal.
     ``set_normaliser`` must be called before training (the trainer does it).
     """
 
@@ -98,6 +99,17 @@ class KinematicGenerator(AttentionGenerator):
             with torch.no_grad():
                 self.detail_out[-2].weight.mul_(0.01)
                 self.detail_out[-2].bias.zero_()
+        if config.learned_prior:  # the seed's own Gaussian over the bottleneck noise, from a zero start: N(0, I)
+            self.prior_head = nn.Sequential(
+                nn.Linear(config.latent, h), nn.LeakyReLU(0.2), nn.Linear(h, 2 * config.noise)
+            )
+            with torch.no_grad():
+                self.prior_head[-1].weight.zero_()
+                self.prior_head[-1].bias.zero_()
+        # while a trainer sets them: (B,) rows whose noise is a code already (the posterior's), and a list that
+        # each call appends its prior's (mean, log-variance) to
+        self.given_codes: torch.Tensor | None = None
+        self.recorded_priors: list[tuple[torch.Tensor, torch.Tensor]] | None = None
         # fixed Gaussians over time on the raw outputs (not learned): model.smoothing's first, then one
         # per other sigma of control_smoothing, mixed per sample by its control vector
         sigmas = [config.smoothing] + sorted({s for s in config.control_smoothing if s >= 0} - {config.smoothing})
@@ -155,7 +167,7 @@ class KinematicGenerator(AttentionGenerator):
         code = self.encode(self._corrupted(prior) if self.training else prior, control)
         noise = self.noise_input(prior, noise)
         if c.noise:
-            code = torch.cat([code, noise[:, : c.noise]], dim=-1)
+            code = torch.cat([code, self._drawn(code, noise[:, : c.noise])], dim=-1)
         features = self.attention(self.decoder_in(self.expand(code).view(-1, c.hidden, c.future)))
         raw = self.decoder_out(features)  # (B, 3S + 3, F)
         bones = len(self.bones)
@@ -190,6 +202,27 @@ class KinematicGenerator(AttentionGenerator):
             steps = steps - self.ramp.view(1, -1, 1, 1) * (steps[:, :1] - turn[:, None])
             root_steps = root_steps - self.ramp.view(1, -1, 1) * (root_steps[:, :1] - root_velocity[:, None])
         return self._positions(origin + root_steps, last[:, None] + steps, lengths).to(prior.dtype)
+
+    def prior_of(self, code: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``learned_prior``: the (B, noise) mean and log-variance of the Gaussian that one call's
+        noise is drawn from, read from its seed's (B, latent) code, which the head does not train."""
+        mean, log_variance = self.prior_head(code.detach()).chunk(2, dim=-1)
+        return mean, log_variance.clamp(-8.0, 4.0)
+
+    def _drawn(self, code: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
+        """The bottleneck noise of one call from its standard normal draw: the draw itself, or
+        with ``learned_prior`` moved and scaled to the seed's own Gaussian (a conditional prior,
+        as in Action2Motion's and other conditional VAEs of motion), so that the noise a sample
+        draws lies where the posterior encoder put the codes of real futures of such seeds. The
+        head learns only from the trainer's KL term (detached here: the adversarial loss cannot
+        shrink the prior to its one best future); rows of ``given_codes`` keep their noise."""
+        if not self.config.learned_prior:
+            return noise
+        mean, log_variance = self.prior_of(code)
+        if self.recorded_priors is not None:
+            self.recorded_priors.append((mean, log_variance))
+        drawn = mean.detach() + (0.5 * log_variance.detach()).exp() * noise
+        return drawn if self.given_codes is None else torch.where(self.given_codes[:, None], noise, drawn)
 
     def _corrupted(self, prior: torch.Tensor) -> torch.Tensor:
         """The encoder's view of a (B, P, C) seed in training: each frame is replaced by zeros

@@ -4,8 +4,9 @@ half of BicycleGAN (Zhu et al., "Toward Multimodal Image-to-Image Translation", 
 It reads a real window (seed and every chunk after it) with its control vector and gives, per
 chunk, the mean and log-variance of a Gaussian over the generator's bottleneck noise. The
 trainer draws that chunk's noise from it, asks the rollout to rebuild the real window and keeps
-the Gaussian near the standard normal the generator samples from, so each real future of a
-seed has noise that reaches it. Used in training only; sampling draws from the standard normal.
+the Gaussian near the one the generator samples from (the standard normal, or with
+``model.learned_prior`` the Gaussian the generator learns from each seed), so each real future
+of a seed has noise that reaches it. Used in training only; sampling draws from the prior.
 """
 
 from __future__ import annotations
@@ -47,3 +48,11 @@ class PosteriorEncoder(nn.Module):
 def kl_to_standard_normal(mean: torch.Tensor, log_variance: torch.Tensor) -> torch.Tensor:
     """KL(N(mean, exp(log_variance)) || N(0, I)) summed over the last dimension: (..., n) -> (...)."""
     return 0.5 * (mean.square() + log_variance.exp() - 1.0 - log_variance).sum(dim=-1)
+
+
+def kl_between(mean, log_variance, prior_mean, prior_log_variance) -> torch.Tensor:
+    """KL(N(mean, exp(log_variance)) || N(prior_mean, exp(prior_log_variance))) of diagonal
+    Gaussians, summed over the last dimension: (..., n) -> (...)."""
+    ratio = (log_variance - prior_log_variance).exp()
+    spread = (mean - prior_mean).square() / prior_log_variance.exp()
+    return 0.5 * (ratio + spread - 1.0 - (log_variance - prior_log_variance)).sum(dim=-1)

@@ -51,7 +51,7 @@ class LossConfig:
     classification_over: str = "chunk"  # rollout trainer: Eq. 11 per "chunk", or on the "rollout"'s mean chunk logits
     classification_windows: str = "aligned"  # rollout trainer: Eq. 11 on each chunk, or on windows "shifted" over seams
     reconstruction: float = 0.0  # rollout trainer: rebuild real windows from their posterior's noise (cVAE-GAN)
-    reconstruction_kl: float = 0.01  # the posterior's KL from the standard normal, per unit of loss.reconstruction
+    reconstruction_kl: float = 0.01  # the posterior's KL from the prior (model.learned_prior's, else the standard normal), per unit of loss.reconstruction
     reconstruction_share: float = 0.5  # the share of the rollouts from real seeds whose noise the posterior gives
 
     def __post_init__(self) -> None:
@@ -265,6 +265,9 @@ class Config:
         if self.loss.reconstruction and not m.noise:
             raise ConfigError("loss.reconstruction needs the generator's noise input (model.noise > 0): its "
                               "posterior encoder gives that noise")  # fmt: skip
+        if m.learned_prior and not self.loss.reconstruction:
+            raise ConfigError("model.learned_prior learns its Gaussian from the posterior encoder's noise of real "
+                              "futures: it needs loss.reconstruction > 0")  # fmt: skip
         for name in ("critic_projection", "critic_global", "critic_spread"):
             if getattr(m, name) and not self.rollout_training:
                 raise ConfigError(

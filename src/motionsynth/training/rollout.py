@@ -28,7 +28,9 @@ Differences from Algorithm 1 (training/trainers.py, kept as the paper's):
   without it the trained generator all but ignores its noise (docs/improved-model.md).
 - with ``loss.reconstruction``, a share of the rollouts from real seeds take their bottleneck
   noise from a posterior encoder of the real window and are asked to rebuild it (BicycleGAN's
-  cVAE-GAN), so every real future of a seed has noise that leads to it.
+  cVAE-GAN), so every real future of a seed has noise that leads to it; with
+  ``model.learned_prior`` the KL is from the Gaussian the generator reads from each call's seed,
+  which sampling then draws from (a conditional prior).
 Bone lengths need no loss: the kinematic generator cannot change them.
 """
 
@@ -43,7 +45,7 @@ from torch.nn.parallel import DistributedDataParallel
 from motionsynth.core.errors import TrainingError
 from motionsynth.core.skeleton import CONTACT_HEIGHT
 from motionsynth.models import ControlClassifier, Rollout, SequenceCritic
-from motionsynth.models.posterior import PosteriorEncoder, kl_to_standard_normal
+from motionsynth.models.posterior import PosteriorEncoder, kl_between, kl_to_standard_normal
 from motionsynth.training import losses
 from motionsynth.training.config import Config
 from motionsynth.training.distributed import Context
@@ -159,10 +161,11 @@ class RolloutTrainer(AdversarialTrainer):
     def _rollout(self, rolled, seeds: torch.Tensor, control: torch.Tensor, noise: torch.Tensor | None = None):
         return rolled(seeds, control, self._noises(len(seeds)) if noise is None else noise)
 
-    def _encoded(self, prior, future, seeds, control, noise) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """``loss.reconstruction``: (noise, encoded rows, KL per encoded row and chunk). A share
-        ``loss.reconstruction_share`` of the rollouts from real seeds take their bottleneck noise
-        from the posterior encoder of their real window, drawn with the reparameterisation."""
+    def _encoded(self, prior, future, seeds, control, noise) -> tuple[torch.Tensor, torch.Tensor, tuple]:
+        """``loss.reconstruction``: (noise, encoded rows, the posterior's (B, K, n) means and
+        log-variances). A share ``loss.reconstruction_share`` of the rollouts from real seeds take
+        their bottleneck noise from the posterior encoder of their real window, drawn with the
+        reparameterisation."""
         n = self.config.model.noise
         draw = torch.rand(len(seeds), generator=self.random).to(seeds.device)
         rows = self._fresh(prior, seeds) & (draw < self.config.loss.reconstruction_share)
@@ -170,14 +173,25 @@ class RolloutTrainer(AdversarialTrainer):
         epsilon = torch.randn(mean.shape, generator=self.random).to(mean.device)
         code = mean + (0.5 * log_variance).exp() * epsilon  # (B, K, n)
         noise = torch.cat([torch.where(rows[:, None, None], code, noise[..., :n]), noise[..., n:]], dim=-1)
-        return noise, rows, kl_to_standard_normal(mean, log_variance)[rows]
+        return noise, rows, (mean, log_variance)
+
+    def _kl(self, posterior: tuple, rows: torch.Tensor, priors: list | None) -> torch.Tensor:
+        """The KL of the encoded rows' posterior, per chunk, from the standard normal or (with
+        ``model.learned_prior``) from the Gaussian each of their generator calls read from its
+        seed (``priors``: the calls' recorded (mean, log-variance), in rollout order)."""
+        mean, log_variance = posterior
+        if not priors:
+            return kl_to_standard_normal(mean, log_variance)[rows]
+        prior_mean, prior_log_variance = (torch.stack(v, dim=1) for v in zip(*priors, strict=True))
+        return kl_between(mean, log_variance, prior_mean, prior_log_variance)[rows]
 
     @staticmethod
     def _reconstruction(fake, future, encoded, kl) -> dict[str, torch.Tensor]:
         """The encoded rollouts' mean absolute difference from their real windows (normalised
-        frames) and the posterior's mean KL per chunk; both 0 when no rollout was encoded."""
+        frames) and the posterior's mean KL per chunk; both 0 when no rollout was encoded (the
+        KL's sum over none, so that a learned prior stays in the graph, as DDP asks)."""
         if not encoded.any():
-            return {"reconstruction": fake.new_zeros(()), "kl": fake.new_zeros(())}
+            return {"reconstruction": fake.new_zeros(()), "kl": kl.sum()}
         return {"reconstruction": (fake[encoded] - future[encoded, : fake.shape[1]]).abs().mean(), "kl": kl.mean()}
 
     @staticmethod
@@ -471,8 +485,13 @@ class RolloutTrainer(AdversarialTrainer):
                 generator.unramped_first = [] if ramped else None  # each chunk's own first frame
                 noise = self._noises(len(seeds))
                 if w.reconstruction:
-                    noise, encoded, kl = self._encoded(prior, future, seeds, control, noise)
+                    noise, encoded, posterior = self._encoded(prior, future, seeds, control, noise)
+                    if generator.config.learned_prior:
+                        generator.given_codes, generator.recorded_priors = encoded, []
                 fake = self._rollout(self.wrapped["rollout"], seeds, control, noise)
+                if w.reconstruction:
+                    kl = self._kl(posterior, encoded, generator.recorded_priors)
+                    generator.given_codes, generator.recorded_priors = None, None
                 unramped = generator.unramped_first or ()
                 shift = self._shifts(len(fake))
                 chunks, labels = self._windows(seeds, fake, control, shift)
@@ -530,7 +549,7 @@ class RolloutTrainer(AdversarialTrainer):
                     totals[f"generator/{k}"] += float(v.detach()) / t.n_generator
                 totals["generator/loss"] += float(loss.detach()) / t.n_generator
         finally:
-            generator.unramped_first = None
+            generator.unramped_first = generator.given_codes = generator.recorded_priors = None
             for network in frozen:
                 _frozen(network, False)
         return dict(totals)
