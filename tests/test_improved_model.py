@@ -1149,6 +1149,28 @@ def test_learned_prior_learns_from_the_kl_of_the_encoded_rollouts_only(prepared)
     assert generator.given_codes is None and generator.recorded_priors is None  # nothing left set
     moved = [not torch.equal(a, b) for a, b in zip(head, generator.prior_head.parameters())]
     assert any(moved)  # the KL moves the head
+    fitted = Config.from_toml("improved", [*options, "loss.posterior_prior=standard", *SMALL, *ONE_UPDATE])
+    trainer = _session(fitted, prepared, Context(0, 1, torch.device("cpu"))).trainer
+    generator, posterior = trainer.networks["generator"], trainer.networks["posterior"]
+    with torch.no_grad():
+        posterior.out.weight.zero_()
+        posterior.out.bias.copy_(torch.cat([torch.full((n,), 1.0), torch.full((n,), -4.0)]))
+        generator.prior_head[-1].bias.copy_(torch.cat([torch.full((n,), -1.0), torch.zeros(n)]))
+    standard = float(kl_to_standard_normal(torch.ones(n), torch.full((n,), -4.0)))
+    # the posterior's KL from the standard normal, and the learned prior's from the posterior beside it
+    assert trainer.generator_step(0, False)["generator/kl"] == pytest.approx(standard + expected, rel=1e-4)
+    mean, log_variance = torch.randn(3, 4, n, requires_grad=True), torch.randn(3, 4, n, requires_grad=True)
+    priors = [(torch.randn(3, n, requires_grad=True), torch.randn(3, n, requires_grad=True)) for _ in range(4)]
+    rows = torch.tensor([True, False, True])
+    trainer._kl((mean, log_variance), rows, priors).sum().backward()
+    alone = [t.detach().clone().requires_grad_() for t in (mean, log_variance)]
+    kl_to_standard_normal(*alone)[rows].sum().backward()
+    assert torch.allclose(mean.grad, alone[0].grad) and torch.allclose(log_variance.grad, alone[1].grad)  # no pull
+    assert priors[0][0].grad is not None and float(priors[0][0].grad.abs().sum()) > 0  # the prior is fitted
+    with pytest.raises(ConfigError, match="loss.posterior_prior chooses .* needs model.learned_prior = true"):
+        Config.from_toml("improved", ["loss.posterior_prior=standard"])
+    with pytest.raises(ConfigError, match="loss.posterior_prior must be 'learned' or 'standard', got 'other'"):
+        Config.from_toml("improved", ["model.learned_prior=true", "loss.posterior_prior=other"])
     none_encoded = Config.from_toml("improved", [*options[:2], "loss.reconstruction_share=0.0", *SMALL, *ONE_UPDATE])
     trainer = _session(none_encoded, prepared, Context(0, 1, torch.device("cpu"))).trainer
     generator = trainer.networks["generator"]

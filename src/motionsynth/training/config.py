@@ -53,6 +53,8 @@ class LossConfig:
     reconstruction: float = 0.0  # rollout trainer: rebuild real windows from their posterior's noise (cVAE-GAN)
     reconstruction_kl: float = 0.01  # the posterior's KL from the prior (model.learned_prior's, else the standard normal), per unit of loss.reconstruction
     reconstruction_share: float = 0.5  # the share of the rollouts from real seeds whose noise the posterior gives
+    posterior_prior: str = "learned"  # with model.learned_prior: the posterior's KL is from that "learned" prior, or
+    # from the "standard" normal as without one, the learned prior then fitted to the (detached) posterior apart
 
     def __post_init__(self) -> None:
         if self.skeleton_form not in ("length", "relative", "vector"):
@@ -69,6 +71,8 @@ class LossConfig:
             )
         if not 0.0 <= self.reconstruction_share <= 1.0:
             raise ConfigError(f"loss.reconstruction_share must be within [0, 1], got {self.reconstruction_share}")
+        if self.posterior_prior not in ("learned", "standard"):
+            raise ConfigError(f"loss.posterior_prior must be 'learned' or 'standard', got {self.posterior_prior!r}")
         if self.contact_seeds not in ("real", "all"):
             raise ConfigError(f"loss.contact_seeds must be 'real' or 'all', got {self.contact_seeds!r}")
         if self.classification_over not in ("chunk", "rollout"):
@@ -265,6 +269,9 @@ class Config:
         if self.loss.reconstruction and not m.noise:
             raise ConfigError("loss.reconstruction needs the generator's noise input (model.noise > 0): its "
                               "posterior encoder gives that noise")  # fmt: skip
+        if self.loss.posterior_prior != "learned" and not m.learned_prior:
+            raise ConfigError("loss.posterior_prior chooses the Gaussian of model.learned_prior's KL term: it needs "
+                              "model.learned_prior = true")  # fmt: skip
         if m.learned_prior and not self.loss.reconstruction:
             raise ConfigError("model.learned_prior learns its Gaussian from the posterior encoder's noise of real "
                               "futures: it needs loss.reconstruction > 0")  # fmt: skip

@@ -178,12 +178,18 @@ class RolloutTrainer(AdversarialTrainer):
     def _kl(self, posterior: tuple, rows: torch.Tensor, priors: list | None) -> torch.Tensor:
         """The KL of the encoded rows' posterior, per chunk, from the standard normal or (with
         ``model.learned_prior``) from the Gaussian each of their generator calls read from its
-        seed (``priors``: the calls' recorded (mean, log-variance), in rollout order)."""
+        seed (``priors``: the calls' recorded (mean, log-variance), in rollout order). With
+        ``loss.posterior_prior = "standard"`` the posterior's is from the standard normal and
+        the learned prior's KL from the detached posterior is added, so that the prior fits
+        the posterior without pulling it."""
         mean, log_variance = posterior
+        standard = kl_to_standard_normal(mean, log_variance)[rows]
         if not priors:
-            return kl_to_standard_normal(mean, log_variance)[rows]
+            return standard
         prior_mean, prior_log_variance = (torch.stack(v, dim=1) for v in zip(*priors, strict=True))
-        return kl_between(mean, log_variance, prior_mean, prior_log_variance)[rows]
+        if self.config.loss.posterior_prior == "learned":
+            return kl_between(mean, log_variance, prior_mean, prior_log_variance)[rows]
+        return standard + kl_between(mean.detach(), log_variance.detach(), prior_mean, prior_log_variance)[rows]
 
     @staticmethod
     def _reconstruction(fake, future, encoded, kl) -> dict[str, torch.Tensor]:
