@@ -6,8 +6,9 @@ For one model of the folder, with the scoreboard's own evaluator (cached) and cl
 - the same classifier trained on the generated clips with the library's marker noise added
   (2 mm per coordinate, smoothed over 3 frames, as `data/synthetic/library.py` draws it);
 - its recall, and the evaluator's, on held-out real clips in three bands of mean joint speed;
-- how far other noise moves the continuation of one seed, against the distance between the
-  continuations of two seeds of the same action (does the generator use its noise?);
+- how far other noise moves the continuation of one seed (millimetres per coordinate, and in
+  the evaluator's features against the distance between the continuations of two seeds of the
+  same action): does the generator use its noise? (``--noise-only`` stops there);
 - the spread of mean joint speed of the generated and the real continuations, per action, and
   how far a continuation's speed follows its seed's;
 - per action: how far the wrists reach over a continuation (the diagonal of the box either
@@ -16,7 +17,7 @@ For one model of the folder, with the scoreboard's own evaluator (cached) and cl
 - per action and affect: the CAS classifier's recall on held-out real clips, and the mean
   joint speed of the generated and the real continuations (does the motion follow its affect?).
 
-    python benchmarks/bench_cas_gap.py DIR [--model improved]
+    python benchmarks/bench_cas_gap.py DIR [--model improved] [--noise-only]
 """
 
 from __future__ import annotations
@@ -82,19 +83,27 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("folder", type=Path, help="a finished `motionsynth compare --out` folder")
     parser.add_argument("--model", default="improved", help="the model's name in that folder")
+    parser.add_argument("--noise-only", action="store_true", help="stop after the noise use")
     args = parser.parse_args()
     p, prepared, _, synthesizer, evaluator = compare_folder(args.folder, args.model)
     prior = synthesizer.config.model.prior
     test, train = prepared.select("test"), prepared.select("train")
     real = prepared.windows[test, prior:]
     y = evaluator.labels(prepared.labels["action"][test])
-    features, on_generated = evaluator.features(flat(generate_for_windows(synthesizer, prepared, test)))
+    first, second = (generate_for_windows(synthesizer, prepared, test, seed=s) for s in (0, 1))
+    features, on_generated = evaluator.features(flat(first))
     print(
         f"evaluator on held-out real clips {evaluator.accuracy:.3f}, on generated ones {np.mean(on_generated == y):.3f}"
     )
     real_features, by_evaluator = evaluator.features(flat(real))
-    again = evaluator.features(flat(generate_for_windows(synthesizer, prepared, test, seed=1)))[0]
+    again = evaluator.features(flat(second))[0]
+    print(
+        f"mean distance per coordinate, same seed with other noise {1000 * np.abs(first - second).mean():.1f} mm, "
+        f"generated vs the seed's real continuation {1000 * np.abs(first - real).mean():.1f} mm"
+    )
     noise_use(prepared.labels["action"][test], features, again, real_features)
+    if args.noise_only:
+        return
     generated = generate_for_windows(synthesizer, prepared, train, seed=7)  # as the scoreboard's CAS
     labels = evaluator.labels(prepared.labels["action"][train])
     classes = evaluator.classes
