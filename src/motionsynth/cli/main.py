@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import errno
+import logging
 import os
 import sys
 import warnings
@@ -96,7 +97,20 @@ def _report(error: Exception) -> int:
 
 
 def entry_point() -> None:
-    sys.exit(main())
+    status = main()
+    dist = sys.modules.get("torch.distributed")
+    if dist is not None and dist.is_available() and dist.is_initialized():
+        # a torchrun process: leave the group now, then skip the interpreter's finalisation, where
+        # gloo's threads can abort a process that has finished its work ("terminate called without
+        # an active exception", about one two-process run in ten even with the group left at exit)
+        from motionsynth.training.distributed import teardown
+
+        teardown()
+        logging.shutdown()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)
+    sys.exit(status)
 
 
 if __name__ == "__main__":
