@@ -47,7 +47,8 @@ class PosteriorEncoder(nn.Module):
 
 def kl_to_standard_normal(mean: torch.Tensor, log_variance: torch.Tensor) -> torch.Tensor:
     """KL(N(mean, exp(log_variance)) || N(0, I)) summed over the last dimension: (..., n) -> (...)."""
-    return 0.5 * (mean.square() + log_variance.exp() - 1.0 - log_variance).sum(dim=-1)
+    zero = torch.zeros_like(mean)
+    return kl_between(mean, log_variance, zero, zero)
 
 
 def kl_between(mean, log_variance, prior_mean, prior_log_variance) -> torch.Tensor:

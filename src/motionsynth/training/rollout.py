@@ -183,13 +183,13 @@ class RolloutTrainer(AdversarialTrainer):
         the learned prior's KL from the detached posterior is added, so that the prior fits
         the posterior without pulling it."""
         mean, log_variance = posterior
-        standard = kl_to_standard_normal(mean, log_variance)[rows]
         if not priors:
-            return standard
+            return kl_to_standard_normal(mean, log_variance)[rows]
         prior_mean, prior_log_variance = (torch.stack(v, dim=1) for v in zip(*priors, strict=True))
         if self.config.loss.posterior_prior == "learned":
             return kl_between(mean, log_variance, prior_mean, prior_log_variance)[rows]
-        return standard + kl_between(mean.detach(), log_variance.detach(), prior_mean, prior_log_variance)[rows]
+        fitted = kl_between(mean.detach(), log_variance.detach(), prior_mean, prior_log_variance)
+        return (kl_to_standard_normal(mean, log_variance) + fitted)[rows]
 
     @staticmethod
     def _reconstruction(fake, future, encoded, kl) -> dict[str, torch.Tensor]:
