@@ -9,7 +9,7 @@ first; then, over all the held-out windows of the action, the share of continuat
 no joint ever moves 0.25 m from the seed's last pose ("stays put"). A generator that waits too
 long after a still seed turns stretches of standing about into whole clips of it, and a
 classifier trained on its clips learns standing about as whichever action stands about most
-(docs/improved-model.md, "How soon the generator sets off"). With ``--cas`` it also trains
+(docs/trials/arms-feet-and-30s.md, "How soon the generator sets off"). With ``--cas`` it also trains
 the scoreboard's CAS classifiers (its seeds, its classifier, its cached real-trained side) on
 the clips generated from the training seeds twice, with and without the continuations that
 stay put, and prints both scores and the recall of the real held-out clips that stay put and
