@@ -241,6 +241,69 @@ def test_a_rollout_gives_a_generator_with_context_the_frames_before_each_calls_s
     torch.testing.assert_close(rolled[:, :25], seed_only[:, 25:50])  # the first had none to read
 
 
+def test_a_rollout_that_keeps_part_of_each_call_continues_from_the_frames_it_kept():
+    g, _, _ = _random_generator()
+    g.eval()
+    seed, control, noises = torch.randn(2, 25, 45), torch.eye(4)[:2], torch.randn(9, 2, 4)
+    with torch.no_grad():
+        rolled = rollout(g, seed, control, 4, lambda call: noises[call], keep=12)
+        history = seed
+        for call in range(9):  # 100 frames at 12 a call: 9 calls, the last cut to 4 frames
+            history = torch.cat([history, g(history[:, -25:], control, noises[call])[:, :12]], dim=1)
+        torch.testing.assert_close(rolled, history[:, 25:125])
+        whole = rollout(g, seed, control, 4, lambda call: noises[call])
+    assert rolled.shape == whole.shape == (2, 100, 45)
+    torch.testing.assert_close(rolled[:, :12], whole[:, :12])  # the first call's first frames are the same
+    assert (rolled[:, 12:25] - whole[:, 12:25]).abs().max() > 1e-3  # then the second call takes over
+    torch.testing.assert_close(rollout(g, seed, control, 4, lambda call: noises[call], keep=25), whole)
+    with pytest.raises(ValueError, match="one control for all"):
+        rollout(g, seed, torch.eye(4)[:2, None].expand(2, 4, 4), 4, keep=12)
+
+
+def test_random_seams_cut_every_training_rollout_where_the_blend_term_and_encoded_noise_follow(prepared):
+    options = ["train.random_seams=10", "loss.reconstruction=2.0", "loss.reconstruction_share=1.0", "train.replay=0.0"]
+    trainer = _session(Config.from_toml("improved", [*options, *SMALL, *ONE_UPDATE]), prepared,
+                       Context(0, 1, torch.device("cpu"))).trainer  # fmt: skip
+    draws = [trainer._keep() for _ in range(200)]
+    assert min(draws) == 10 and max(draws) == 25  # every count from the least to the whole call
+    called = []
+    generator = trainer.networks["generator"]
+    hook = generator.register_forward_hook(lambda module, args, out: called.append(args[2][:, :4].clone()))
+    torch.manual_seed(0)
+    trainer.random.manual_seed(3)
+    keep = trainer._keep()
+    trainer.random.manual_seed(3)
+    terms = trainer.generator_step(0, False)
+    hook.remove()
+    assert all(np.isfinite(v) for v in terms.values())
+    assert len(called) == -(-100 // keep)  # as many calls as 100 frames at keep a call take
+    chunk_of = [j * keep // 25 for j in range(len(called))]  # every row encoded: each call the code of its chunk
+    for j in range(1, len(called)):
+        assert torch.equal(called[j], called[j - 1]) == (chunk_of[j] == chunk_of[j - 1])
+    called.clear()
+    hook = generator.register_forward_hook(lambda module, args, out: called.append(out.shape[1]))
+    trainer.random.manual_seed(4)
+    keep = trainer._keep()
+    trainer.random.manual_seed(4)
+    trainer.critic_step(0, False)  # the critic judges rollouts cut the same way
+    hook.remove()
+    assert len(called) == -(-100 // keep)
+    # the blend term's seams every keep frames: a jump at frame 25 + keep counts, one at a multiple of 25 not
+    t = torch.arange(125, dtype=torch.float32)[None, :, None].expand(2, 125, 45)
+    steady = 0.01 * t
+    jumped = steady.clone()
+    jumped[:, 25 + 10 :] += 0.3
+    seams = len(range(25, 125, 10))
+    assert float(trainer._blend(jumped[:, :25], jumped[:, 25:], keep=10)) == pytest.approx(45 * 0.09 / seams, rel=1e-4)
+    assert float(trainer._blend(jumped[:, :25], jumped[:, 25:])) < 1e-8  # at every 25 frames the jump is missed
+    with pytest.raises(ConfigError, match="train.random_seams must be 0 .off. or 1 to model.future .25."):
+        Config.from_toml("improved", ["train.random_seams=26"])
+    with pytest.raises(ConfigError, match="cannot be combined with loss.phase, model.learned_prior"):
+        Config.from_toml("improved", ["train.random_seams=10", "loss.phase=1.0", "model.learned_prior=true"])
+    with pytest.raises(ConfigError, match="train.random_seams cuts the rollout trainer"):
+        Config.from_toml("paper", ["train.random_seams=10"])
+
+
 def test_a_timeline_gives_a_generator_with_context_the_frames_it_has_at_each_segments_rate():
     seen = []
 

@@ -127,6 +127,9 @@ class TrainConfig:
     replay_until: float = 1.0  # rollout: nor from this share on: the end of the training sees real seeds only
     replay_critic: bool = False  # rollout: a second critic for the rollouts from replayed seeds
     critic_seed_frames: int = -1  # rollout: the seed's last frames the critic sees before the rollout; -1 = all
+    random_seams: int = (
+        0  # rollout: each training rollout keeps a random count, this to model.future, of each call's frames; 0 = all
+    )
     mirror: float = 0.5  # rollout: share of real training sequences mirrored left/right
     balance: float = 0.0  # draw pairs of class c (data.control's first label) ~ count(c) ** -balance: 0 as in the data, 1 every class equally
 
@@ -253,6 +256,8 @@ class Config:
                 "train.replay_critic judges the rollouts from replayed seeds: it needs train.algorithm 'rollout' "
                 f"and train.replay > 0, got train.algorithm {t.algorithm!r} and train.replay {t.replay}"
             )
+        if t.random_seams:
+            self._check_random_seams()
         if t.critic_seed_frames != -1 and not self.rollout_training:
             raise ConfigError(
                 "train.critic_seed_frames is the part of the seed the rollout trainer's critic sees: it needs "
@@ -281,6 +286,34 @@ class Config:
                     f"model.{name} applies to the sequence critic of train.algorithm 'rollout' only, "
                     f"not model.kind {m.kind!r} with train.algorithm {t.algorithm!r}"
                 )
+
+    def _check_random_seams(self) -> None:
+        """``train.random_seams``: the rollout trainer only, 1 to model.future frames, and none of
+        the terms that read the rollout call by call."""
+        m, t = self.model, self.train
+        if not self.rollout_training:
+            raise ConfigError(
+                "train.random_seams cuts the rollout trainer's generator calls: it needs train.algorithm 'rollout', "
+                f"got model.kind {m.kind!r} with train.algorithm {t.algorithm!r}"
+            )
+        if not 1 <= t.random_seams <= m.future:
+            raise ConfigError(
+                f"train.random_seams must be 0 (off) or 1 to model.future ({m.future}) frames, got {t.random_seams}"
+            )
+        clashes = [
+            name
+            for name, on in (
+                ("loss.speed", self.loss.speed),
+                ("loss.phase", self.loss.phase),
+                ("model.learned_prior", m.learned_prior),
+            )
+            if on
+        ]
+        if clashes:
+            raise ConfigError(
+                f"train.random_seams cannot be combined with {', '.join(clashes)}, which read the rollout one "
+                f"generator call of model.future ({m.future}) frames at a time"
+            )
 
     @property
     def rollout_training(self) -> bool:

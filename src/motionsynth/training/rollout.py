@@ -46,6 +46,7 @@ from motionsynth.core.errors import TrainingError
 from motionsynth.core.skeleton import CONTACT_HEIGHT
 from motionsynth.models import ControlClassifier, Rollout, SequenceCritic
 from motionsynth.models.posterior import PosteriorEncoder, kl_between, kl_to_standard_normal
+from motionsynth.models.rollout import calls_for
 from motionsynth.training import losses
 from motionsynth.training.config import Config
 from motionsynth.training.distributed import Context
@@ -153,25 +154,40 @@ class RolloutTrainer(AdversarialTrainer):
             self.replay_seeds = torch.cat([ends, self.replay_seeds])[:keep]
             self.replay_controls = torch.cat([controls, self.replay_controls])[:keep]
 
-    def _noises(self, batch: int) -> torch.Tensor | None:
-        """(B, chunks, noise inputs): the noise of every chunk of a rollout, or None."""
-        noise = [self._noise(batch) for _ in range(self.config.train.rollout_chunks)]
+    def _keep(self) -> int | None:
+        """How many of each call's frames this rollout keeps: all (None), or with
+        ``train.random_seams`` a count drawn from it to model.future, so that no call can count
+        on its last frames being shown or its next call starting from them."""
+        least, f = self.config.train.random_seams, self.config.model.future
+        if not least:
+            return None
+        return int(torch.randint(least, f + 1, (1,), generator=self.random))
+
+    def _noises(self, batch: int, keep: int | None = None) -> torch.Tensor | None:
+        """(B, calls, noise inputs): the noise of every generator call of a rollout, or None."""
+        calls = calls_for(self.config.train.rollout_chunks, self.config.model.future, keep)
+        noise = [self._noise(batch) for _ in range(calls)]
         return None if noise[0] is None else torch.stack(noise, dim=1)
 
-    def _rollout(self, rolled, seeds: torch.Tensor, control: torch.Tensor, noise: torch.Tensor | None = None):
-        return rolled(seeds, control, self._noises(len(seeds)) if noise is None else noise)
+    def _rollout(self, rolled, seeds, control, noise: torch.Tensor | None = None, keep: int | None = None):
+        return rolled(seeds, control, self._noises(len(seeds), keep) if noise is None else noise, keep)
 
-    def _encoded(self, prior, future, seeds, control, noise) -> tuple[torch.Tensor, torch.Tensor, tuple]:
+    def _encoded(self, prior, future, seeds, control, noise, keep=None) -> tuple[torch.Tensor, torch.Tensor, tuple]:
         """``loss.reconstruction``: (noise, encoded rows, the posterior's (B, K, n) means and
         log-variances). A share ``loss.reconstruction_share`` of the rollouts from real seeds take
         their bottleneck noise from the posterior encoder of their real window, drawn with the
-        reparameterisation."""
+        reparameterisation; with ``keep`` (``_keep``) each call takes the code of the chunk of
+        the real window it starts in."""
         n = self.config.model.noise
         draw = torch.rand(len(seeds), generator=self.random).to(seeds.device)
         rows = self._fresh(prior, seeds) & (draw < self.config.loss.reconstruction_share)
         mean, log_variance = self.wrapped["posterior"](torch.cat([prior, future], 1), control)
         epsilon = torch.randn(mean.shape, generator=self.random).to(mean.device)
         code = mean + (0.5 * log_variance).exp() * epsilon  # (B, K, n)
+        if keep is not None:  # call j starts j x keep frames after the seed
+            f = self.config.model.future
+            starts = torch.arange(noise.shape[1], device=code.device) * keep // f
+            code = code[:, starts.clamp_max(code.shape[1] - 1)]
         noise = torch.cat([torch.where(rows[:, None, None], code, noise[..., :n]), noise[..., n:]], dim=-1)
         return noise, rows, (mean, log_variance)
 
@@ -213,7 +229,7 @@ class RolloutTrainer(AdversarialTrainer):
         prior, future, real_control = self._real()
         seeds, control = self._seeds(prior, real_control, iteration)
         with torch.no_grad():
-            fake = self._rollout(self.rollout, seeds, control)
+            fake = self._rollout(self.rollout, seeds, control, keep=self._keep())
         real, generated = self._judged(prior, future), self._judged(seeds, fake)
         out = {}
         for name, rows in self._judges(prior, seeds):
@@ -299,13 +315,14 @@ class RolloutTrainer(AdversarialTrainer):
         windows = sequence.gather(1, index[..., None].expand(-1, -1, sequence.shape[-1]))
         return self._chunks(windows, control)
 
-    def _blend(self, seeds: torch.Tensor, fake: torch.Tensor, unramped: Sequence[torch.Tensor] = ()) -> torch.Tensor:
+    def _blend(self, seeds, fake, unramped: Sequence[torch.Tensor] = (), keep: int | None = None) -> torch.Tensor:
         """Eq. 10 at the seam after the real seed or (``loss.blend_seams = "every"``) at every
-        seam of the rollout, averaged: each chunk's first frame against the frames before it.
+        seam of the rollout, averaged: each chunk's first frame against the frames before it
+        (the seams every ``keep`` frames where the rollout kept that many of each call).
         ``unramped`` (one (B, C) frame per chunk, from a generator with ``model.seam_ramp``)
         replaces each chunk's first frame: the ramp makes that frame exact, so the term judges
         the frame the decoder itself produced, which sets how far the ramp has to bend."""
-        w, f, sequence = self.config.loss, self.config.model.future, torch.cat([seeds, fake], 1)
+        w, f, sequence = self.config.loss, keep or self.config.model.future, torch.cat([seeds, fake], 1)
         step = f if w.blend_seams == "every" else sequence.shape[1]
         starts = range(seeds.shape[1], sequence.shape[1], step)  # "first": the seam after the seed alone
         firsts = [unramped[(s - seeds.shape[1]) // f][:, None] if unramped else sequence[:, s:] for s in starts]
@@ -489,12 +506,13 @@ class RolloutTrainer(AdversarialTrainer):
                         prior, future, seeds, control, real_control
                     )
                 generator.unramped_first = [] if ramped else None  # each chunk's own first frame
-                noise = self._noises(len(seeds))
+                keep = self._keep()
+                noise = self._noises(len(seeds), keep)
                 if w.reconstruction:
-                    noise, encoded, posterior = self._encoded(prior, future, seeds, control, noise)
+                    noise, encoded, posterior = self._encoded(prior, future, seeds, control, noise, keep)
                     if generator.config.learned_prior:
                         generator.given_codes, generator.recorded_priors = encoded, []
-                fake = self._rollout(self.wrapped["rollout"], seeds, control, noise)
+                fake = self._rollout(self.wrapped["rollout"], seeds, control, noise, keep)
                 if w.reconstruction:
                     kl = self._kl(posterior, encoded, generator.recorded_priors)
                     generator.given_codes, generator.recorded_priors = None, None
@@ -509,7 +527,7 @@ class RolloutTrainer(AdversarialTrainer):
                 classification = judged(self._scoped(classifier(chunks)), self._scoped(target), self.fields)
                 terms = {
                     "adversarial": self._adversarial(prior, seeds, fake, control),
-                    "blend": self._blend(seeds, fake, unramped),
+                    "blend": self._blend(seeds, fake, unramped, keep),
                     "classification": classification,
                 }
                 weights = {"adversarial": 1.0, "blend": w.blend, "classification": w.classification}
