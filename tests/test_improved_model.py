@@ -1084,7 +1084,7 @@ def test_diversity_term_pays_for_ignored_noise_and_pairs_the_generator_batch(pre
     assert trainer._paired(batch)[0].flatten().tolist() == [0, 1, 2, 0, 1, 2, 6]
     seen = []
     rollout = trainer._rollout
-    trainer._rollout = lambda rolled, seeds, control, noise=None: (
+    trainer._rollout = lambda rolled, seeds, control, noise=None, keep=None: (
         seen.append((seeds, noise)) or rollout(rolled, seeds, control, noise)
     )
     terms = trainer.generator_step(0, False)
@@ -1132,7 +1132,7 @@ def test_reconstruction_term_rebuilds_real_windows_from_the_posteriors_noise_aft
     trainer._real = lambda: (prior, future, control)
     trainer._seeds = lambda p, c, iteration: (torch.where(replayed[:, None, None], p.flip(0) + 0.5, p), c)
     seen, rollout = [], trainer._rollout
-    trainer._rollout = lambda rolled, seeds, c, noise=None: (
+    trainer._rollout = lambda rolled, seeds, c, noise=None, keep=None: (
         seen.append((noise, rollout(rolled, seeds, c, noise))) or (seen[-1][1])
     )
     terms = trainer.generator_step(0, False)
