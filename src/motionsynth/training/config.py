@@ -127,9 +127,7 @@ class TrainConfig:
     replay_until: float = 1.0  # rollout: nor from this share on: the end of the training sees real seeds only
     replay_critic: bool = False  # rollout: a second critic for the rollouts from replayed seeds
     critic_seed_frames: int = -1  # rollout: the seed's last frames the critic sees before the rollout; -1 = all
-    random_seams: int = (
-        0  # rollout: each training rollout keeps a random count, this to model.future, of each call's frames; 0 = all
-    )
+    random_seams: int = 0  # rollout: the fewest of each call's frames a training rollout keeps (drawn); 0 = all
     mirror: float = 0.5  # rollout: share of real training sequences mirrored left/right
     balance: float = 0.0  # draw pairs of class c (data.control's first label) ~ count(c) ** -balance: 0 as in the data, 1 every class equally
 
