@@ -22,13 +22,9 @@ shows what the end of each call costs, not what a model trained this way would d
 from __future__ import annotations
 
 import argparse
-import dataclasses
-import types
 from pathlib import Path
 
 import numpy as np
-import torch
-from torch import nn
 
 from bench_cas_gap import compare_folder  # beside this file
 from bench_onset import PUT, moved, stillest
@@ -38,28 +34,6 @@ from motionsynth.evaluation.recogniser import flat
 from motionsynth.evaluation.scoreboard import _mean_scores, action_index, trained_only_on
 from motionsynth.generation.synthesizer import generate_for_windows
 from motionsynth.workflows.compare import _cas_reference
-
-
-class FirstFrames(nn.Module):
-    """A generator whose calls return only their first ``hop`` frames (its config says so)."""
-
-    def __init__(self, generator: nn.Module, hop: int) -> None:
-        super().__init__()
-        self.inner, self.config = generator, dataclasses.replace(generator.config, future=hop)
-
-    def forward(self, prior: torch.Tensor, control: torch.Tensor, noise: torch.Tensor | None = None) -> torch.Tensor:
-        return self.inner(prior, control, noise)[:, : self.config.future]
-
-
-def hopping(synthesizer, hop: int):
-    """A view of ``synthesizer`` that keeps ``hop`` frames of each call (its own generator unchanged)."""
-    if not 1 <= hop <= synthesizer.config.model.future:
-        raise SystemExit(f"--hop must be between 1 and model.future ({synthesizer.config.model.future}), got {hop}")
-    view = types.SimpleNamespace(**vars(synthesizer))
-    view.generator = FirstFrames(synthesizer.generator, hop)
-    view.config = dataclasses.replace(synthesizer.config, model=view.generator.config)
-    view.continue_normalised = types.MethodType(type(synthesizer).continue_normalised, view)
-    return view
 
 
 def reach(clips: np.ndarray, seeds: np.ndarray, skeleton) -> np.ndarray:
@@ -74,14 +48,16 @@ def main() -> None:
     parser.add_argument("--hop", type=int, action="append", help="frames kept per call (default: 25 and 13)")
     args = parser.parse_args()
     p, prepared, _, synthesizer, evaluator = compare_folder(args.folder, args.model)
-    prior = synthesizer.config.model.prior
+    prior, future = synthesizer.config.model.prior, synthesizer.config.model.future
+    bad = [hop for hop in args.hop or [] if not 1 <= hop <= future]
+    if bad:
+        raise SystemExit(f"--hop must be between 1 and model.future ({future}) frames, got {bad[0]}")
     test, train = prepared.select("test"), prepared.select("train")
     reference = _cas_reference(prepared, train, test, prior, evaluator, p, cache_dir())
     labels, y = (evaluator.labels(prepared.labels["action"][i]) for i in (train, test))
     real = flat(prepared.windows[test, prior:])
     for hop in args.hop or [25, 13]:
-        view = hopping(synthesizer, hop)
-        clips = flat(generate_for_windows(view, prepared, train, seed=7))  # as the scoreboard's CAS
+        clips = flat(generate_for_windows(synthesizer, prepared, train, seed=7, keep=hop))  # as the scoreboard's CAS
         scores = _mean_scores(
             trained_only_on(clips, labels, real, y, evaluator.classes, p.classifier, reference["seeds"]),
             y,
@@ -91,7 +67,7 @@ def main() -> None:
         print(f"keeping {hop} frames of each call: CAS {scores['accuracy'] / reference['accuracy']:.3f} ({per_action})")
         for action, index in action_index(prepared, test).items():
             windows = prepared.windows[index]
-            generated = generate_for_windows(view, prepared, index, seed=7)
+            generated = generate_for_windows(synthesizer, prepared, index, seed=7, keep=hop)
             last, still = windows[:, prior - 1], stillest(windows, prior)
             real_moved, own_moved = moved(windows[:, prior:], last), moved(generated, last)
             real_reach = reach(windows[:, prior:], windows[:, :prior], prepared.skeleton)

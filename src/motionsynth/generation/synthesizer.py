@@ -78,13 +78,16 @@ class Synthesizer:
         seed: int = 0,
         keep_bones: bool = False,
         temperature: float = 1.0,
+        keep: int | None = None,
     ) -> np.ndarray:
         """Normalised seeds (B, P, C) and controls (B, Y), or one per call (B, steps, Y), ->
         (B, steps * F, C) generated frames.
 
         ``keep_bones``: after each generator call, rescale every bone to its mean length in the
         seed (directions kept) before the frames are kept and fed back, so bone-length errors
-        cannot compound over long horizons. Off, the network's own output is returned."""
+        cannot compound over long horizons. Off, the network's own output is returned.
+        ``keep``: each call keeps only its first ``keep`` frames (``rollout``'s; for analysis,
+        ``benchmarks/bench_hop.py``), with a (B, Y) control."""
         noise_size = self.config.model.noise_inputs
         generator = torch.Generator().manual_seed(seed)
         prior_t = torch.as_tensor(prior, dtype=torch.float32, device=self.device)
@@ -97,7 +100,7 @@ class Synthesizer:
         )
         correct = self._bone_keeper(prior) if keep_bones else None
         with torch.no_grad():
-            return rollout(self.generator, prior_t, control_t, steps, noise, correct).cpu().numpy()
+            return rollout(self.generator, prior_t, control_t, steps, noise, correct, keep).cpu().numpy()
 
     def _bone_keeper(self, prior: np.ndarray):
         """A rollout correction that holds each sample's bones at their mean length in its seed."""
@@ -351,9 +354,12 @@ def as_first_labels(timeline, action, affect, synthesizer: Synthesizer) -> dict:
     return synthesizer.labels_for(action, affect)
 
 
-def generate_for_windows(synthesizer: Synthesizer, data, index: np.ndarray, seed: int = 0) -> np.ndarray:
+def generate_for_windows(
+    synthesizer: Synthesizer, data, index: np.ndarray, seed: int = 0, keep: int | None = None
+) -> np.ndarray:
     """(len(index), W - P, J, 3) metres: each window's continuation of its first P frames,
-    conditioned on that window's labels (``data``: a PreparedData)."""
+    conditioned on that window's labels (``data``: a PreparedData); ``keep`` as in
+    ``Synthesizer.continue_normalised``."""
     c = synthesizer.config.model
     steps = -(-(data.windows.shape[1] - c.prior) // c.future)
     spec = synthesizer.spec
@@ -362,7 +368,7 @@ def generate_for_windows(synthesizer: Synthesizer, data, index: np.ndarray, seed
         idx = index[start : start + 1024]
         seeds = synthesizer.normaliser.transform(data.windows[idx, : c.prior]).reshape(len(idx), c.prior, -1)
         control = np.stack([spec.encode({f: str(data.labels[f][i]) for f in spec.fields}) for i in idx])
-        generated = synthesizer.continue_normalised(seeds, control, steps, seed=seed + start)
+        generated = synthesizer.continue_normalised(seeds, control, steps, seed=seed + start, keep=keep)
         frames = data.windows.shape[1] - c.prior
         pieces.append(synthesizer.normaliser.inverse(generated[:, :frames]).reshape(len(idx), frames, -1, 3))
     return np.concatenate(pieces).astype(np.float32)
