@@ -818,6 +818,28 @@ def test_lr_decay_from_lowers_every_learning_rate_linearly_to_zero_over_the_rest
         Config.from_toml("improved", ["train.lr_decay_from=1.5"])
 
 
+def test_critic_lr_gives_the_critics_their_own_learning_rate_and_decays_it_with_the_rest(prepared):
+    settings = ["train.lr=0.001", "train.critic_lr=0.004", "train.replay_critic=true", "train.lr_decay_from=0.5",
+                "train.iterations=10", *SMALL]  # fmt: skip
+    trainer = _session(Config.from_toml("improved", settings), prepared, Context(0, 1, torch.device("cpu"))).trainer
+
+    def rates():
+        return {n: o.param_groups[0]["lr"] for n, o in trainer.optimisers.items()}
+
+    critics = {"critic": pytest.approx(0.004), "replay_critic": pytest.approx(0.004)}
+    assert rates() == {**{n: pytest.approx(0.001) for n in trainer.optimisers}, **critics}
+    trainer.iteration(8)  # 80 %: (1 - 0.8) / (1 - 0.5) of each network's own rate
+    assert rates() == {**{n: pytest.approx(0.0004) for n in trainer.optimisers}, **{n: pytest.approx(0.0016) for n in critics}}
+    paper = Config.from_toml("paper", ["train.critic_lr=0.003", "train.iterations=4"])
+    assert _session(paper, prepared, Context(0, 1, torch.device("cpu"))).trainer.optimisers["critic"].param_groups[0][
+        "lr"
+    ] == pytest.approx(0.003)
+    plain = Config.from_toml("improved", SMALL)
+    assert plain.train.critic_lr == 0 and plain.train.critics_lr == plain.train.lr
+    with pytest.raises(ConfigError, match="train.critic_lr must be positive, or 0 for train.lr, got -0.1"):
+        Config.from_toml("improved", ["train.critic_lr=-0.1"])
+
+
 def test_replay_critic_judges_the_rollouts_from_replayed_seeds_and_the_critic_the_rest(prepared):
     config = Config.from_toml("improved", ["train.replay_critic=true", "train.replay=1.0", *SMALL])
     trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer

@@ -106,6 +106,7 @@ class TrainConfig:
     n_critic: int = 6
     n_generator: int = 2
     lr: float = 0.005
+    critic_lr: float = 0.0  # the critics' own learning rate (two time-scale update rule); 0 = train.lr
     beta1: float = 0.0
     beta2: float = 0.9
     seed: int = 0
@@ -131,6 +132,11 @@ class TrainConfig:
     mirror: float = 0.5  # rollout: share of real training sequences mirrored left/right
     balance: float = 0.0  # draw pairs of class c (data.control's first label) ~ count(c) ** -balance: 0 as in the data, 1 every class equally
 
+    @property
+    def critics_lr(self) -> float:
+        """The critics' learning rate: ``critic_lr``, or ``lr`` where that is 0."""
+        return self.critic_lr or self.lr
+
     def __post_init__(self) -> None:
         for name in (
             "iterations",
@@ -146,6 +152,8 @@ class TrainConfig:
                 raise ConfigError(f"train.{name} must be at least 1, got {getattr(self, name)}")
         if not self.lr > 0:
             raise ConfigError(f"train.lr must be positive, got {self.lr}")
+        if self.critic_lr < 0:
+            raise ConfigError(f"train.critic_lr must be positive, or 0 for train.lr, got {self.critic_lr}")
         if not 0.0 <= self.ema < 1.0:
             raise ConfigError(f"train.ema must be in [0, 1), got {self.ema}")
         if not self.ema_warmup > 1.0:

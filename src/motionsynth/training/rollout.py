@@ -102,7 +102,7 @@ class RolloutTrainer(AdversarialTrainer):
         if config.loss.twin:  # TAC-GAN (Gong et al., NeurIPS 2019): learns the generated chunks' labels
             self._add("twin", ControlClassifier(config.model), t.lr, (t.beta1, t.beta2))
         if t.replay_critic:  # the rollouts from replayed seeds get a critic of their own
-            self._add("replay_critic", SequenceCritic(config.model), t.lr, (t.beta1, t.beta2))
+            self._add("replay_critic", SequenceCritic(config.model), t.critics_lr, (t.beta1, t.beta2))
         if config.loss.reconstruction:  # BicycleGAN's cVAE-GAN: the encoder of the real window's noise
             self._add("posterior", PosteriorEncoder(config.model, t.rollout_chunks), t.lr, (t.beta1, t.beta2))
         self.mirror_order = torch.as_tensor(list(mirror), device=context.device)

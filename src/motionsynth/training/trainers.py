@@ -175,7 +175,7 @@ class AdversarialTrainer(Trainer):
         t = config.train
         betas = (t.beta1, t.beta2)
         self._add("generator", build_generator(config.model), t.lr, betas)
-        self._add("critic", self.critic_class(config.model), t.lr, betas)
+        self._add("critic", self.critic_class(config.model), t.critics_lr, betas)
         self._add("classifier", ControlClassifier(config.model), t.lr, betas)
         if t.ema:
             self.average = copy.deepcopy(self.networks["generator"]).requires_grad_(False)
