@@ -829,11 +829,13 @@ def test_critic_lr_gives_the_critics_their_own_learning_rate_and_decays_it_with_
     critics = {"critic": pytest.approx(0.004), "replay_critic": pytest.approx(0.004)}
     assert rates() == {**{n: pytest.approx(0.001) for n in trainer.optimisers}, **critics}
     trainer.iteration(8)  # 80 %: (1 - 0.8) / (1 - 0.5) of each network's own rate
-    assert rates() == {**{n: pytest.approx(0.0004) for n in trainer.optimisers}, **{n: pytest.approx(0.0016) for n in critics}}
+    assert rates() == {
+        **{n: pytest.approx(0.0004) for n in trainer.optimisers},
+        **{n: pytest.approx(0.0016) for n in critics},
+    }
     paper = Config.from_toml("paper", ["train.critic_lr=0.003", "train.iterations=4"])
-    assert _session(paper, prepared, Context(0, 1, torch.device("cpu"))).trainer.optimisers["critic"].param_groups[0][
-        "lr"
-    ] == pytest.approx(0.003)
+    paper_critic = _session(paper, prepared, Context(0, 1, torch.device("cpu"))).trainer.optimisers["critic"]
+    assert paper_critic.param_groups[0]["lr"] == pytest.approx(0.003)
     plain = Config.from_toml("improved", SMALL)
     assert plain.train.critic_lr == 0 and plain.train.critics_lr == plain.train.lr
     with pytest.raises(ConfigError, match="train.critic_lr must be positive, or 0 for train.lr, got -0.1"):
