@@ -838,8 +838,9 @@ def test_critic_lr_gives_the_critics_their_own_learning_rate_and_decays_it_with_
     assert paper_critic.param_groups[0]["lr"] == pytest.approx(0.003)
     plain = Config.from_toml("improved", SMALL)
     assert plain.train.critic_lr == 0 and plain.train.critics_lr == plain.train.lr
-    with pytest.raises(ConfigError, match="train.critic_lr must be positive, or 0 for train.lr, got -0.1"):
-        Config.from_toml("improved", ["train.critic_lr=-0.1"])
+    for bad in ("-0.1", "nan"):
+        with pytest.raises(ConfigError, match=f"train.critic_lr must be positive, or 0 for train.lr, got {bad}"):
+            Config.from_toml("improved", [f"train.critic_lr={bad}"])
 
 
 def test_replay_critic_judges_the_rollouts_from_replayed_seeds_and_the_critic_the_rest(prepared):

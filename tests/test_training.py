@@ -274,6 +274,10 @@ def test_config_errors():
         Config.from_toml("nope.toml")
     with pytest.raises(ConfigError, match="skeleton_form"):
         Config.from_toml("smoke", ["loss.skeleton_form='bones'"])
+    with pytest.raises(ConfigError, match="loss.blend must not be negative .*got nan"):
+        Config.from_toml("smoke", ["loss.blend=nan"])
+    with pytest.raises(ConfigError, match="train.max_seconds must not be negative"):
+        Config.from_toml("smoke", ["train.max_seconds=nan"])
     paper = Config.from_toml("paper")
     assert (
         paper.train.lr,

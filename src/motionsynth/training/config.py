@@ -92,7 +92,7 @@ class LossConfig:
             )
         for name in ("gradient_penalty", "skeleton", "blend", "classification", "speed", "contact", "spectrum", "phase",
                      "diversity", "diversity_bound", "coverage", "twin", "reconstruction", "reconstruction_kl"):  # fmt: skip
-            if getattr(self, name) < 0:
+            if not getattr(self, name) >= 0:  # NaN too
                 raise ConfigError(f"loss.{name} must not be negative (a weight of 0 switches it off), got "
                                   f"{getattr(self, name)}")  # fmt: skip
 
@@ -152,7 +152,7 @@ class TrainConfig:
                 raise ConfigError(f"train.{name} must be at least 1, got {getattr(self, name)}")
         if not self.lr > 0:
             raise ConfigError(f"train.lr must be positive, got {self.lr}")
-        if self.critic_lr < 0:
+        if not self.critic_lr >= 0:  # NaN too
             raise ConfigError(f"train.critic_lr must be positive, or 0 for train.lr, got {self.critic_lr}")
         if not 0.0 <= self.ema < 1.0:
             raise ConfigError(f"train.ema must be in [0, 1), got {self.ema}")
@@ -160,7 +160,7 @@ class TrainConfig:
             raise ConfigError(f"train.ema_warmup must be more than 1, got {self.ema_warmup}")
         if self.algorithm not in ("paper", "rollout"):
             raise ConfigError(f"train.algorithm must be 'paper' or 'rollout', got {self.algorithm!r}")
-        if self.max_seconds < 0 or self.rollout_chunks < 1:
+        if not self.max_seconds >= 0 or self.rollout_chunks < 1:  # NaN too
             raise ConfigError("train.max_seconds must not be negative and train.rollout_chunks must be at least 1")
         for name in ("replay", "replay_from", "replay_until", "mirror", "balance", "lr_decay_from"):
             if not 0.0 <= getattr(self, name) <= 1.0:
