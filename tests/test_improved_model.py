@@ -1081,6 +1081,67 @@ def test_contact_term_counts_only_ground_sliding_beyond_the_real_windows_after_r
         Config.from_toml("improved", ["loss.contact_seeds='some'"])
 
 
+def test_contact_by_weighs_each_labels_rollouts_by_its_own_weight(prepared):
+    trainer, prior, future, control, contact = _contact_setting(
+        prepared, "loss.contact=0.5", "loss.contact_by=lift=1.5"
+    )
+    unweighed, *_, plain = _contact_setting(prepared)
+    weights = trainer.config.loss.contact_weights
+    assert len(weights) == control.shape[1] and sorted(weights)[-2:] == [-1.0, 1.5]  # lift's channel alone
+    lift = control[:, weights.index(1.5)] > 0
+    assert 0 < int(lift.sum()) < len(lift)
+    slid = _glide(trainer, future, 0.02)
+
+    def mean_of(rows):  # the plain term (weight 1 for every label) on some rollouts only
+        return float(unweighed._contact(prior[rows], future[rows], prior[rows], slid[rows], control, control[rows]))
+
+    # lift's rollouts at 1.5 / 0.5 = 3 times the others' weight
+    expected = (3.0 * int(lift.sum()) * mean_of(lift) + int((~lift).sum()) * mean_of(~lift)) / len(lift)
+    assert float(contact(prior, future, prior, slid)) == pytest.approx(expected, rel=1e-5)
+    assert float(contact(prior, future, prior, slid)) > 1.2 * float(plain(prior, future, prior, slid))
+    unknown = torch.zeros_like(control)  # no label with a weight of its own: loss.contact's
+    assert float(contact(prior, future, prior, slid, unknown)) == pytest.approx(
+        float(plain(prior, future, prior, slid))
+    )
+    *_, lift_off = _contact_setting(prepared, "loss.contact=0.5", "loss.contact_by=lift=0")
+    assert float(lift_off(prior, future, prior, slid)) == pytest.approx(mean_of(~lift) * int((~lift).sum()) / len(lift))
+    with pytest.warns(UserWarning, match="loss.contact_by: this data has no label 'jump'"):
+        _contact_setting(prepared, "loss.contact_by=jump=2,lift=3")
+    with pytest.raises(ConfigError, match="loss.contact is 0: set loss.contact above 0 too"):
+        Config.from_toml("improved", ["loss.contact=0", "loss.contact_by=lift=1"])
+    for bad in ("lift", "lift=-1", "lift=nan", "=2", "lift=101"):
+        with pytest.raises(ConfigError, match="loss.contact_by items must be label=weight with weight 0-100"):
+            Config.from_toml("improved", [f"loss.contact_by={bad}"])
+
+
+def test_posture_term_holds_each_controls_share_of_bent_frames_after_replayed_seeds_to_the_real_windows(prepared):
+    config = Config.from_toml("improved", ["loss.posture=1.0", *SMALL])
+    trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+    prior, future, control = trainer._real()
+
+    def posture(seeds, fake, controls=control):
+        return float(trainer._posture(prior, future, seeds, fake, controls, control))
+
+    replayed = prior.roll(1, dims=0)  # the ends of earlier rollouts, each with its own control
+    assert posture(replayed, future.roll(1, dims=0), control.roll(1, dims=0)) < 1e-6  # bends as real ones do
+    metres = trainer._metres(future).clone()
+    ground = trainer._metres(prior)[:, :, trainer.ankles, 2].amin(dim=(1, 2))
+    real_bent = float((metres[:, :, trainer.wrists, 2].amin(dim=2) - ground[:, None] < 0.6).float().mean())
+    assert 0.0 < real_bent < 0.5  # the fixture's windows bend now and then
+    stooped = metres.clone()
+    stooped[:, :, trainer.wrists, 2] = ground[:, None, None]  # every frame bent: the wrists at the ground
+    assert posture(prior, trainer._normalised(stooped)) == 0.0  # rollouts from real seeds are not judged
+    stooped_gap = posture(replayed, trainer._normalised(stooped).roll(1, dims=0), control.roll(1, dims=0))
+    upright = metres.clone()
+    upright[:, :, trainer.wrists, 2] = ground[:, None, None] + 1.5  # none bent
+    upright_gap = posture(replayed, trainer._normalised(upright).roll(1, dims=0), control.roll(1, dims=0))
+    assert stooped_gap > 0.5 and 0.0 < upright_gap < 0.5
+    assert stooped_gap + upright_gap == pytest.approx(1.0, abs=0.02)  # (1 - share) + (share - 0) per control
+    assert posture(replayed, future, torch.zeros_like(control)) == 0.0  # a control no real window has
+    assert "generator/posture" in trainer.generator_step(0, False)
+    _refused_off_the_rollout_trainer_and_when_negative("posture")
+
+
 def test_contact_term_after_all_seeds_holds_replayed_rollouts_to_the_real_windows_of_their_control(prepared):
     trainer, prior, future, control, contact = _contact_setting(prepared, "loss.contact_seeds='all'")
     *_, after_real_seeds = _contact_setting(prepared)

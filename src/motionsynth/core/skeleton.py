@@ -12,6 +12,9 @@ import numpy as np
 from motionsynth.core.errors import LabelError
 
 CONTACT_HEIGHT = 0.05  # metres above the lowest ankle: a foot on the ground (foot skating, and training's loss.contact)
+BEND_HEIGHT = (
+    0.6  # metres: the lower wrist this close to the ground is a bend (a lift, a pick-up; training's loss.posture)
+)
 
 
 @dataclass(frozen=True)
@@ -60,6 +63,12 @@ class Skeleton:
         """Indices of ``left_ankle`` and ``right_ankle`` where the skeleton has them (foot
         contact and skating are measured on these)."""
         return [self.joint_names.index(n) for n in ("left_ankle", "right_ankle") if n in self.joint_names]
+
+    @property
+    def wrists(self) -> list[int]:
+        """Indices of ``left_wrist`` and ``right_wrist`` where the skeleton has them (a bend is
+        measured on these)."""
+        return [self.joint_names.index(n) for n in ("left_wrist", "right_wrist") if n in self.joint_names]
 
     def index(self, joint_name: str) -> int:
         """Index of a joint by name; a :class:`LabelError` lists the valid names."""

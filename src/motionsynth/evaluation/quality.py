@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from motionsynth.core.skeleton import CONTACT_HEIGHT, bone_lengths
+from motionsynth.core.skeleton import BEND_HEIGHT, CONTACT_HEIGHT, bone_lengths
 from motionsynth.evaluation.standard import fid
 
 
@@ -174,7 +174,6 @@ def chunk_locked_share(series: np.ndarray, chunk: int, chunks: int) -> float:
     return float(np.mean(locked / np.maximum(total, 1e-12)))
 
 
-BEND_HEIGHT = 0.6  # m: the lower wrist this close to the ground is a bend (a lift, a pick-up)
 LEAN_DEG = 30.0  # degrees: the trunk (pelvis to neck) this far from vertical is a lean
 POSTURE_JOINTS = ("left_wrist", "right_wrist", "pelvis", "neck")
 

@@ -144,13 +144,18 @@ class ModelConfig:
             )
 
 
-def label_smoothing(item: str) -> tuple[str, float]:
-    """One ``model.smoothing_by`` item, ``"label=sigma"`` (sigma in frames, 0-10) -> (label, sigma)."""
+def label_value(item: str, key: str, name: str, high: float, unit: str = "") -> tuple[str, float]:
+    """One ``"label=value"`` item of the setting ``key`` (value within [0, high]) -> (label, value)."""
     label, sep, value = item.partition("=")
     try:
-        sigma = float(value)
+        number = float(value)
     except ValueError:
-        sigma = -1.0
-    if not sep or not label.strip() or not 0.0 <= sigma <= 10.0:
-        raise ConfigError(f"model.smoothing_by items must be label=sigma with sigma 0-10 frames, got {item!r}")
-    return label.strip(), sigma
+        number = -1.0
+    if not sep or not label.strip() or not 0.0 <= number <= high:  # NaN too
+        raise ConfigError(f"{key} items must be label={name} with {name} 0-{high:g}{unit}, got {item!r}")
+    return label.strip(), number
+
+
+def label_smoothing(item: str) -> tuple[str, float]:
+    """One ``model.smoothing_by`` item, ``"label=sigma"`` (sigma in frames, 0-10) -> (label, sigma)."""
+    return label_value(item, "model.smoothing_by", "sigma", 10.0, " frames")

@@ -16,12 +16,17 @@ from pathlib import Path
 from typing import Any, get_type_hints
 
 from motionsynth.core.errors import ConfigError
-from motionsynth.models.config import ModelConfig
+from motionsynth.models.config import ModelConfig, label_value
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
+
+
+def label_contact_weight(item: str) -> tuple[str, float]:
+    """One ``loss.contact_by`` item, ``"label=weight"`` (0-100) -> (label, weight)."""
+    return label_value(item, "loss.contact_by", "weight", 100.0)
 
 
 @dataclass(frozen=True)
@@ -38,6 +43,15 @@ class LossConfig:
     speed: float = 0.0  # rollout trainer: each chunk's mean joint speed after a real seed against the real window's
     contact: float = 0.0  # rollout trainer: ankles sliding on the ground faster than in the real window
     contact_seeds: str = "real"  # rollout trainer: the contact term after "real" seeds only, or "all" seeds
+    contact_by: tuple[
+        str, ...
+    ] = ()  # rollout trainer: "label=weight" items, the contact term's weight for that label's rollouts
+    contact_weights: tuple[
+        float, ...
+    ] = ()  # from contact_by and the data: a weight per control channel, -1 = loss.contact
+    posture: float = (
+        0.0  # rollout trainer: each control's share of bent frames after replayed seeds against its real windows'
+    )
     spectrum: float = 0.0  # rollout trainer: NPSS of each control's rollouts (all seeds) against its real windows
     phase: float = 0.0  # rollout trainer: each control's mean joint speed at each frame of the chunk, asked to be flat
     phase_of: str = "angle"  # the phase term's speed: of the joint "angle"s or of the joints' "position"s
@@ -75,6 +89,13 @@ class LossConfig:
             raise ConfigError(f"loss.posterior_prior must be 'learned' or 'standard', got {self.posterior_prior!r}")
         if self.contact_seeds not in ("real", "all"):
             raise ConfigError(f"loss.contact_seeds must be 'real' or 'all', got {self.contact_seeds!r}")
+        for item in self.contact_by:
+            label_contact_weight(item)
+        if self.contact_by and not self.contact > 0:
+            raise ConfigError(
+                f"loss.contact_by gives some labels a contact weight of their own ({', '.join(self.contact_by)}), "
+                "but loss.contact is 0: set loss.contact above 0 too (the weight of the other labels' rollouts)"
+            )
         if self.classification_over not in ("chunk", "rollout"):
             raise ConfigError(
                 f"loss.classification_over must be 'chunk' or 'rollout', got {self.classification_over!r}"
@@ -90,7 +111,7 @@ class LossConfig:
             raise ConfigError(
                 f"loss.classification_windows must be 'aligned' or 'shifted', got {self.classification_windows!r}"
             )
-        for name in ("gradient_penalty", "skeleton", "blend", "classification", "speed", "contact", "spectrum", "phase",
+        for name in ("gradient_penalty", "skeleton", "blend", "classification", "speed", "contact", "posture", "spectrum", "phase",
                      "diversity", "diversity_bound", "coverage", "twin", "reconstruction", "reconstruction_kl"):  # fmt: skip
             if not getattr(self, name) >= 0:  # NaN too
                 raise ConfigError(f"loss.{name} must not be negative (a weight of 0 switches it off), got "
@@ -236,7 +257,17 @@ class Config:
                 f"train.rollout_chunks x model.future ({t.rollout_chunks} x {m.future}) must be at least model.prior "
                 f"({m.prior}): replayed seeds are the last prior frames of a rollout (or set train.replay=0)"
             )
-        for term in ("speed", "contact", "spectrum", "phase", "diversity", "coverage", "twin", "reconstruction"):
+        for term in (
+            "speed",
+            "contact",
+            "posture",
+            "spectrum",
+            "phase",
+            "diversity",
+            "coverage",
+            "twin",
+            "reconstruction",
+        ):
             if getattr(self.loss, term) and not self.rollout_training:
                 raise ConfigError(
                     f"loss.{term} applies to train.algorithm 'rollout' only (it judges the rollouts of its "

@@ -43,7 +43,7 @@ import torch
 from torch.nn.parallel import DistributedDataParallel
 
 from motionsynth.core.errors import TrainingError
-from motionsynth.core.skeleton import CONTACT_HEIGHT
+from motionsynth.core.skeleton import BEND_HEIGHT, CONTACT_HEIGHT
 from motionsynth.models import ControlClassifier, Rollout, SequenceCritic
 from motionsynth.models.posterior import PosteriorEncoder, kl_between, kl_to_standard_normal
 from motionsynth.models.rollout import calls_for
@@ -72,20 +72,26 @@ class RolloutTrainer(AdversarialTrainer):
         *,
         mirror: Sequence[int],
         ankles: Sequence[int] = (),
+        wrists: Sequence[int] = (),
         angles: Sequence[tuple[int, int, int]] = (),
         **networks,
     ) -> None:
         """``networks``: AdversarialTrainer's keywords (bones, mean, std, fields); ``mirror``: the
-        skeleton's left/right joint map; ``ankles``: its ankle joints (``loss.contact``);
+        skeleton's left/right joint map; ``ankles``: its ankle joints (``loss.contact``, and with
+        ``wrists``, its wrist joints, ``loss.posture``);
         ``angles``: its joint angles as (a, joint, b) triplets (``loss.phase``)."""
         super().__init__(config, source, context, **networks)
         if config.loss.contact and not ankles:
             raise TrainingError("loss.contact needs a skeleton with ankle joints (left_ankle, right_ankle)")
         self.ankles = list(ankles)
+        if config.loss.posture and not (ankles and wrists):
+            raise TrainingError("loss.posture needs a skeleton with ankle and wrist joints (left_/right_ankle, _wrist)")
+        self.wrists = list(wrists)
         if config.loss.phase and config.loss.phase_of == "angle" and not angles:
             raise TrainingError("loss.phase of joint angles needs the skeleton's angle triplets")
         self.angles = torch.as_tensor(list(angles), dtype=torch.long, device=context.device).view(-1, 3)
         self.phase_channels = torch.as_tensor(config.loss.phase_channels, dtype=torch.long, device=context.device)
+        self.contact_weights = torch.as_tensor(config.loss.contact_weights, device=context.device)
         t = config.train
         expected = config.model.prior + t.rollout_chunks * config.model.future
         if source.prior + source.future != expected:
@@ -364,7 +370,8 @@ class RolloutTrainer(AdversarialTrainer):
         stance foot moves in the body frame, an arm action's stands. A rollout from a real seed
         is held to the real window that followed it; with ``loss.contact_seeds = "all"`` a
         rollout from a replayed seed is held to the mean of the batch's real windows of its
-        control (none there: it is left out). 0 when no rollout is judged."""
+        control (none there: it is left out). 0 when no rollout is judged. With ``loss.contact_by``
+        each rollout's excess is weighed by its label's weight over ``loss.contact``."""
         fresh = self._fresh(prior, seeds)
 
         def sliding(seed, frames):  # normalised (B, P, C), (B, T, C) -> (B,) mean horizontal ankle step in contact
@@ -389,7 +396,48 @@ class RolloutTrainer(AdversarialTrainer):
             reference = torch.where(fresh, slid, (same @ slid) / same.sum(dim=1).clamp_min(1.0))[judged]
         else:  # only the judged rows' ankles: the term runs in every generator step of the preset
             reference = sliding(prior[judged], real[judged])
-        return (sliding(seeds[judged], fake[judged]) - reference).clamp_min(0).mean()
+        excess = (sliding(seeds[judged], fake[judged]) - reference).clamp_min(0)
+        return (excess * self._contact_share(control[judged]).to(excess.dtype)).mean()
+
+    def _contact_share(self, control: torch.Tensor) -> torch.Tensor:
+        """(B,) each rollout's contact weight over ``loss.contact``: its label's weight from
+        ``loss.contact_by`` (the largest, where several of its labels have one), else 1."""
+        if not len(self.contact_weights):
+            return control.new_ones(len(control))
+        named = (control > 0) & (self.contact_weights >= 0)
+        own = torch.where(named, self.contact_weights, torch.full_like(control, -1.0)).amax(dim=1)
+        return (
+            torch.where(named.any(dim=1), own, torch.full_like(own, self.config.loss.contact))
+            / self.config.loss.contact
+        )
+
+    def _posture(self, prior, future, seeds, fake, control, real_control) -> torch.Tensor:
+        """``loss.posture``'s term: for each control of the batch's rollouts from replayed seeds,
+        the share of their frames that bend (the lower wrist within the scoreboard's
+        ``BEND_HEIGHT`` of the seed's lowest ankle, softened over 5 cm) against the same share
+        over the batch's real windows of that control, as the absolute difference, averaged over
+        the controls. A rollout from a replayed seed stands for motion that has run for several
+        chunks, where a 30 s lift comes to bend twice as often as real lifts do (and slides its
+        feet as bending feet do: benchmarks/bench_long_postures.py). A control none of the real
+        windows has is left out; 0 when no rollout is judged."""
+
+        def bent(seed, frames):  # normalised (B, P, C), (B, T, C) -> (B, T) soft: the lower wrist near the ground
+            ground = self._metres(seed)[:, :, self.ankles, 2].amin(dim=(1, 2))
+            wrist = self._metres(frames)[:, :, self.wrists, 2].amin(dim=2)
+            return torch.sigmoid((BEND_HEIGHT - (wrist - ground[:, None])) / 0.05)
+
+        replayed = ~self._fresh(prior, seeds)
+        if not replayed.any():
+            return fake.new_zeros(())
+        generated = bent(seeds[replayed], fake[replayed]).mean(dim=1)
+        real = bent(prior, future[:, : fake.shape[1]]).mean(dim=1)
+        mine_control = control[replayed]
+        gaps = []
+        for key in mine_control.unique(dim=0):
+            mine, theirs = (mine_control == key).all(dim=1), (real_control == key).all(dim=1)
+            if theirs.any():
+                gaps.append((generated[mine].mean() - real[theirs].mean()).abs())
+        return torch.stack(gaps).mean() if gaps else fake.new_zeros(())
 
     def _spectrum(self, fake, future, control, real_control) -> torch.Tensor:
         """``loss.spectrum``'s term: for each control of the batch's rollouts, the scoreboard's
@@ -537,6 +585,9 @@ class RolloutTrainer(AdversarialTrainer):
                 if w.contact:
                     terms["contact"] = self._contact(prior, future, seeds, fake, real_control, control)
                     weights["contact"] = w.contact
+                if w.posture:
+                    terms["posture"] = self._posture(prior, future, seeds, fake, control, real_control)
+                    weights["posture"] = w.posture
                 if w.spectrum:
                     terms["spectrum"] = self._spectrum(fake, future, control, real_control)
                     weights["spectrum"] = w.spectrum

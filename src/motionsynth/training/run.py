@@ -39,7 +39,7 @@ from motionsynth.formats.npz import write_npz
 from motionsynth.models import rollout
 from motionsynth.models.config import label_smoothing
 from motionsynth.training.checkpoint import checkpoints, latest_checkpoint, load_checkpoint, save_checkpoint
-from motionsynth.training.config import Config
+from motionsynth.training.config import Config, label_contact_weight
 from motionsynth.training.distributed import Context, local_rank, select_device, setup
 from motionsynth.training.rollout import RolloutTrainer
 from motionsynth.training.source import PairSource
@@ -76,6 +76,9 @@ def fit_to_data(config: Config, data: PreparedData) -> tuple[Config, ControlSpec
     if config.model.smoothing_by:
         per_channel = control_smoothing(config.model.smoothing_by, spec)
         config = replace(config, model=replace(config.model, control_smoothing=per_channel))
+    if config.loss.contact_by:
+        weights = control_values(config.loss.contact_by, spec, "loss.contact_by", label_contact_weight)
+        config = replace(config, loss=replace(config.loss, contact_weights=weights))
     if config.loss.phase_on:
         channels = tuple(sorted(sum(label_channels(config.loss.phase_on, spec, "loss.phase_on"), [])))
         config = replace(config, loss=replace(config.loss, phase_channels=channels))
@@ -111,16 +114,21 @@ def label_channels(labels, spec: ControlSpec, key: str) -> list[list[int]]:
     return found
 
 
-def control_smoothing(items: tuple[str, ...], spec: ControlSpec) -> tuple[float, ...]:
-    """``model.smoothing_by``'s "label=sigma" items -> a sigma per control channel (-1 where
-    no item names that channel's label; an item whose label the data has not is skipped with
-    a warning, :func:`label_channels`)."""
+def control_values(items: tuple[str, ...], spec: ControlSpec, key: str, parse) -> tuple[float, ...]:
+    """``key``'s "label=value" items (each read by ``parse``) -> a value per control channel (-1
+    where no item names that channel's label; an item whose label the data has not is skipped
+    with a warning, :func:`label_channels`)."""
     per_channel = [-1.0] * spec.size
-    parsed = [label_smoothing(item) for item in items]
-    for (_, sigma), hits in zip(parsed, label_channels([label for label, _ in parsed], spec, "model.smoothing_by")):
+    parsed = [parse(item) for item in items]
+    for (_, value), hits in zip(parsed, label_channels([label for label, _ in parsed], spec, key)):
         for channel in hits:
-            per_channel[channel] = sigma
+            per_channel[channel] = value
     return tuple(per_channel)
+
+
+def control_smoothing(items: tuple[str, ...], spec: ControlSpec) -> tuple[float, ...]:
+    """``model.smoothing_by``'s items -> a sigma per control channel (:func:`control_values`)."""
+    return control_values(items, spec, "model.smoothing_by", label_smoothing)
 
 
 def _session(config: Config, data_path: Path, context: Context) -> Session:
@@ -139,7 +147,7 @@ def _session(config: Config, data_path: Path, context: Context) -> Session:
     elif config.rollout_training:
         trainer = RolloutTrainer(
             config, source, context, mirror=data.skeleton.mirror, ankles=data.skeleton.ankles,
-            angles=angle_triplets(data.skeleton), **networks,
+            wrists=data.skeleton.wrists, angles=angle_triplets(data.skeleton), **networks,
         )  # fmt: skip
     else:
         trainer = AdversarialTrainer(config, source, context, **networks)
