@@ -10,6 +10,11 @@ of the rollout, beside the same shares over the real held-out windows of that ac
 
 A frozen or drifting rollout shows as shares that fall, or climb, from third to third. An action
 whose real windows bend and whose rollouts never do lacks that way of doing it.
+
+Then the scoreboard's foot-skating ratio (GMD's, `quality.skating_ratio`) within the windows that
+bend and within those that do not, real against the whole rollout: a real lift's feet move
+in the body frame about ten times as often while it bends, so a rollout that bends more often
+than real slides more even where each bend slides as a real one does.
 """
 
 from __future__ import annotations
@@ -38,6 +43,16 @@ def thirds(prepared, positions: np.ndarray, prior: int, length: int) -> list[tup
     return out
 
 
+def skating_by_posture(prepared, clips: np.ndarray, ground: np.ndarray, fps: float) -> tuple[float, float]:
+    """``quality.skating_ratio`` over the (N, T, J, 3) clips that bend and over those that do not
+    (NaN where there are none), each clip against its ``ground`` (N,)."""
+    bend = quality.postures(clips, prepared.skeleton, ground)["bend"]
+    return tuple(
+        quality.skating_ratio(clips[m], fps, prepared.skeleton, ground[m]) if m.any() else float("nan")
+        for m in (bend, ~bend)
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("folder", type=Path, help="a finished `motionsynth compare --out` folder")
@@ -55,10 +70,9 @@ def main() -> None:
         )
         for action, index in action_index(prepared, prepared.select("test")).items():
             real = prepared.windows[index].reshape(len(index), -1, len(joints), 3)
-            real_bend, real_lean = quality.posture_shares(
-                real[:, prior:], prepared.skeleton, quality.seed_ground(real[:, :prior], prepared.skeleton)
-            )
-            positions, _ = rollout_positions(
+            real_ground = quality.seed_ground(real[:, :prior], prepared.skeleton)
+            real_bend, real_lean = quality.posture_shares(real[:, prior:], prepared.skeleton, real_ground)
+            positions, fps = rollout_positions(
                 synthesizer, prepared, rollout_seeds(index, p.rollout_samples), p.rollout_seconds
             )
             parts = thirds(prepared, positions, prior, length)
@@ -69,6 +83,15 @@ def main() -> None:
                 + " / ".join(f"{le:.2f}" for _, le in parts),
                 flush=True,
             )
+            count = (positions.shape[1] - prior) // length
+            clips = quality.segments(positions, prior, prior + count * length, length)
+            ground = np.tile(quality.seed_ground(positions[:, :prior], prepared.skeleton), count)
+            real_fps = float(np.median(prepared.fps[index]))
+            (rb, ru), (gb, gu) = (
+                skating_by_posture(prepared, real[:, prior:], real_ground, real_fps),
+                skating_by_posture(prepared, clips, ground, fps),
+            )
+            print(f"    skating while bent | upright: real {rb:.4f} | {ru:.4f} -> rollouts {gb:.4f} | {gu:.4f}")
 
 
 if __name__ == "__main__":
