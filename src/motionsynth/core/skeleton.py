@@ -12,9 +12,8 @@ import numpy as np
 from motionsynth.core.errors import LabelError
 
 CONTACT_HEIGHT = 0.05  # metres above the lowest ankle: a foot on the ground (foot skating, and training's loss.contact)
-BEND_HEIGHT = (
-    0.6  # metres: the lower wrist this close to the ground is a bend (a lift, a pick-up; training's loss.posture)
-)
+# metres: the lower wrist this close to the ground is a bend (a lift, a pick-up; training's loss.posture)
+BEND_HEIGHT = 0.6
 
 
 @dataclass(frozen=True)

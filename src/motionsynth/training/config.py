@@ -43,15 +43,11 @@ class LossConfig:
     speed: float = 0.0  # rollout trainer: each chunk's mean joint speed after a real seed against the real window's
     contact: float = 0.0  # rollout trainer: ankles sliding on the ground faster than in the real window
     contact_seeds: str = "real"  # rollout trainer: the contact term after "real" seeds only, or "all" seeds
-    contact_by: tuple[
-        str, ...
-    ] = ()  # rollout trainer: "label=weight" items, the contact term's weight for that label's rollouts
-    contact_weights: tuple[
-        float, ...
-    ] = ()  # from contact_by and the data: a weight per control channel, -1 = loss.contact
-    posture: float = (
-        0.0  # rollout trainer: each control's share of bent frames after replayed seeds against its real windows'
-    )
+    # rollout trainer: "label=weight" items, the contact term's weight for that label's rollouts
+    contact_by: tuple[str, ...] = ()
+    contact_weights: tuple[float, ...] = ()  # from contact_by and the data: a weight per channel, -1 = loss.contact
+    # rollout trainer: each control's share of bent frames after replayed seeds against its real windows'
+    posture: float = 0.0
     spectrum: float = 0.0  # rollout trainer: NPSS of each control's rollouts (all seeds) against its real windows
     phase: float = 0.0  # rollout trainer: each control's mean joint speed at each frame of the chunk, asked to be flat
     phase_of: str = "angle"  # the phase term's speed: of the joint "angle"s or of the joints' "position"s
@@ -257,17 +253,8 @@ class Config:
                 f"train.rollout_chunks x model.future ({t.rollout_chunks} x {m.future}) must be at least model.prior "
                 f"({m.prior}): replayed seeds are the last prior frames of a rollout (or set train.replay=0)"
             )
-        for term in (
-            "speed",
-            "contact",
-            "posture",
-            "spectrum",
-            "phase",
-            "diversity",
-            "coverage",
-            "twin",
-            "reconstruction",
-        ):
+        for term in ("speed", "contact", "posture", "spectrum", "phase", "diversity", "coverage", "twin",
+                     "reconstruction"):  # fmt: skip
             if getattr(self.loss, term) and not self.rollout_training:
                 raise ConfigError(
                     f"loss.{term} applies to train.algorithm 'rollout' only (it judges the rollouts of its "

@@ -375,7 +375,7 @@ class RolloutTrainer(AdversarialTrainer):
         fresh = self._fresh(prior, seeds)
 
         def sliding(seed, frames):  # normalised (B, P, C), (B, T, C) -> (B,) mean horizontal ankle step in contact
-            ground = self._metres(seed)[:, :, self.ankles, 2].amin(dim=(1, 2))
+            ground = self._ground(seed)
             feet = self._metres(torch.cat([seed[:, -1:], frames], 1))[:, :, self.ankles]  # the seam's step first
             low = feet[..., 2] - ground[:, None, None] < CONTACT_HEIGHT
             contact = (low[:, 1:] & low[:, :-1]).to(feet.dtype)
@@ -398,6 +398,11 @@ class RolloutTrainer(AdversarialTrainer):
             reference = sliding(prior[judged], real[judged])
         excess = (sliding(seeds[judged], fake[judged]) - reference).clamp_min(0)
         return (excess * self._contact_share(control[judged]).to(excess.dtype)).mean()
+
+    def _ground(self, seed: torch.Tensor) -> torch.Tensor:
+        """(B,) metres: each normalised (B, P, C) seed's lowest ankle height, the ground its
+        rollout's feet and wrists are measured against (as the scoreboard's ``seed_ground``)."""
+        return self._metres(seed)[:, :, self.ankles, 2].amin(dim=(1, 2))
 
     def _contact_share(self, control: torch.Tensor) -> torch.Tensor:
         """(B,) each rollout's contact weight over ``loss.contact``: its label's weight from
@@ -422,7 +427,7 @@ class RolloutTrainer(AdversarialTrainer):
         windows has is left out; 0 when no rollout is judged."""
 
         def bent(seed, frames):  # normalised (B, P, C), (B, T, C) -> (B, T) soft: the lower wrist near the ground
-            ground = self._metres(seed)[:, :, self.ankles, 2].amin(dim=(1, 2))
+            ground = self._ground(seed)
             wrist = self._metres(frames)[:, :, self.wrists, 2].amin(dim=2)
             return torch.sigmoid((BEND_HEIGHT - (wrist - ground[:, None])) / 0.05)
 
@@ -431,13 +436,11 @@ class RolloutTrainer(AdversarialTrainer):
             return fake.new_zeros(())
         generated = bent(seeds[replayed], fake[replayed]).mean(dim=1)
         real = bent(prior, future[:, : fake.shape[1]]).mean(dim=1)
-        mine_control = control[replayed]
-        gaps = []
-        for key in mine_control.unique(dim=0):
-            mine, theirs = (mine_control == key).all(dim=1), (real_control == key).all(dim=1)
-            if theirs.any():
-                gaps.append((generated[mine].mean() - real[theirs].mean()).abs())
-        return torch.stack(gaps).mean() if gaps else fake.new_zeros(())
+
+        def gap(mine, theirs):
+            return (generated[mine].mean() - real[theirs].mean()).abs()
+
+        return self._per_control(control[replayed], real_control, gap, fake.new_zeros(()))
 
     def _spectrum(self, fake, future, control, real_control) -> torch.Tensor:
         """``loss.spectrum``'s term: for each control of the batch's rollouts, the scoreboard's
@@ -447,13 +450,11 @@ class RolloutTrainer(AdversarialTrainer):
         spectrum drifts. A control none of the real windows has is left out; 0 when none is left."""
         generated = self._metres(fake).flatten(2)
         real = self._metres(future[:, : fake.shape[1]]).flatten(2)
-        distances = []
-        for key in control.unique(dim=0):
-            mine, theirs = (control == key).all(dim=1), (real_control == key).all(dim=1)
-            if theirs.any():
-                spectra = losses.power_spectrum(generated[mine]), losses.power_spectrum(real[theirs])
-                distances.append(losses.spectrum_distance(*spectra))
-        return torch.stack(distances).mean() if distances else fake.new_zeros(())
+
+        def distance(mine, theirs):
+            return losses.spectrum_distance(losses.power_spectrum(generated[mine]), losses.power_spectrum(real[theirs]))
+
+        return self._per_control(control, real_control, distance, fake.new_zeros(()))
 
     def _phase(self, seeds: torch.Tensor, fake: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
         """``loss.phase``'s term: for each control of the batch's rollouts (all seeds), the mean
@@ -496,12 +497,23 @@ class RolloutTrainer(AdversarialTrainer):
         real_chunks, real_labels = self._chunks(future, real_control)
         with torch.no_grad():
             theirs = classifier.embed(real_chunks)
+
+        def distance(mine, real):
+            return losses.mmd(features[mine], theirs[real])
+
+        return self._per_control(labels, real_labels, distance, features.new_zeros(()), least=2)
+
+    @staticmethod
+    def _per_control(control, real_control, distance, none: torch.Tensor, least: int = 1) -> torch.Tensor:
+        """The mean over the controls of the (B, Y) ``control`` of ``distance(mine, theirs)``, the
+        masks of the rows with that control and of the ``real_control`` rows with it; a control
+        with fewer than ``least`` real rows is left out, and ``none`` is returned when none is left."""
         distances = []
-        for key in labels.unique(dim=0):
-            mine, real = (labels == key).all(dim=1), (real_labels == key).all(dim=1)
-            if real.sum() >= 2:
-                distances.append(losses.mmd(features[mine], theirs[real]))
-        return torch.stack(distances).mean() if distances else features.new_zeros(())
+        for key in control.unique(dim=0):
+            mine, theirs = (control == key).all(dim=1), (real_control == key).all(dim=1)
+            if theirs.sum() >= least:
+                distances.append(distance(mine, theirs))
+        return torch.stack(distances).mean() if distances else none
 
     @staticmethod
     def _fresh(prior: torch.Tensor, seeds: torch.Tensor) -> torch.Tensor:
