@@ -777,7 +777,7 @@ def test_replay_from_and_until_keep_real_seeds_outside_their_shares_of_training(
     trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
     prior, _, control = trainer._real()
     end = prior[:1].flip(1).expand_as(prior)  # every earlier rollout ended in the first seed played backwards
-    trainer._remember(end.repeat(1, 4, 1), control)
+    trainer._remember(end.repeat(1, 4, 1), control, torch.zeros(len(end), dtype=torch.long))
     assert torch.equal(trainer._seeds(prior, control, 4)[0], prior)  # 40 % of the iterations, no time spent
     assert torch.equal(trainer._seeds(prior, control, 5)[0], end)  # half: every seed replayed
     assert torch.equal(trainer._seeds(prior, control, 7)[0], end)
@@ -790,6 +790,58 @@ def test_replay_from_and_until_keep_real_seeds_outside_their_shares_of_training(
         Config.from_toml("improved", ["train.replay_from=1.5"])
     with pytest.raises(ConfigError, match=r"train.replay_until \(0.5\) must be more than train.replay_from \(0.5\)"):
         Config.from_toml("improved", ["train.replay_from=0.5", "train.replay_until=0.5"])
+
+
+def test_replay_depth_draws_seeds_in_proportion_to_their_depth_under_its_cap(prepared):
+    def trainer(*settings):
+        config = Config.from_toml("improved", ["train.replay=1.0", *settings, *SMALL, *ONE_UPDATE])
+        return _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
+
+    def filled(t):  # three batches of ends, 1, 2 and 3 rollouts deep, each a constant to tell them apart
+        prior, _, control = t._real()
+        for depth in range(3):
+            t._remember(torch.full((len(prior), 100, prior.shape[2]), float(depth + 1)), control,
+                        torch.full((len(prior),), depth))  # fmt: skip
+        return prior, control
+
+    def draws(t, prior, control):  # (depth its seed's frames say, depth _seeds says) of 200 batches' seeds
+        out = [t._seeds(prior, control, 0) for _ in range(200)]
+        return torch.cat([s[:, 0, 0] for s, _, _ in out]), torch.cat([d for _, _, d in out])
+
+    deep = trainer("train.replay_depth=3")
+    prior, control = filled(deep)
+    assert deep.replay_depths.tolist() == [3] * 8 + [2] * 8 + [1] * 8  # newest first
+    shown, depth = draws(deep, prior, control)
+    assert torch.equal(shown.long(), depth)  # each seed comes with its own end's depth
+    assert set(depth.tolist()) == {1, 2}  # none 3 deep: the cap
+    assert float((depth == 2).float().mean()) == pytest.approx(2 / 3, abs=0.04)  # weights 2 : 1
+    even = trainer()
+    filled(even)
+    _, depth = draws(even, prior, control)
+    assert float((depth == 3).float().mean()) == pytest.approx(1 / 3, abs=0.04)  # the even draw, the default
+    capped = trainer("train.replay_depth=1")  # every end is 1 or more deep: nothing to replay
+    filled(capped)
+    seeds, _, depth = capped._seeds(prior, control, 0)
+    assert torch.equal(seeds, prior) and not depth.any()
+    capped.replay_depths[:] = 0  # a seed is remembered one deeper than it was drawn, through a generator step
+    assert capped.generator_step(0, False)["generator/seed_depth"] == 0  # logged: the mean depth of the seeds
+    assert capped.replay_depths[:8].tolist() == [1] * 8
+    logged = deep.generator_step(0, False)["generator/seed_depth"]
+    assert set(deep.replay_depths[:8].tolist()) <= {2, 3} and deep.replay_depths[:8].sum() > 16
+    assert logged == float(deep.replay_depths[:8].float().mean()) - 1
+    state = deep.state_dict()
+    again = trainer("train.replay_depth=3")
+    again.load_state_dict(state)
+    assert torch.equal(again.replay_depths, deep.replay_depths)
+    del state["replay"]["depths"]  # a checkpoint from before the option: its ends count one deep
+    again.load_state_dict(state)
+    assert again.replay_depths.tolist() == [1] * len(deep.replay_seeds)
+    with pytest.raises(ConfigError, match="train.replay_depth must be 0 .* got -1"):
+        Config.from_toml("improved", ["train.replay_depth=-1"])
+    with pytest.raises(ConfigError, match="train.replay_depth chooses which rollout ends .* train.replay 0.0"):
+        Config.from_toml("improved", ["train.replay_depth=9", "train.replay=0.0"])
+    with pytest.raises(ConfigError, match="train.replay_depth .* got train.algorithm 'paper'"):
+        Config.from_toml("paper", ["train.replay_depth=9"])
 
 
 def test_lr_decay_from_lowers_every_learning_rate_linearly_to_zero_over_the_rest(prepared):
@@ -859,7 +911,8 @@ def test_replay_critic_judges_the_rollouts_from_replayed_seeds_and_the_critic_th
     out = trainer.critic_step(0, False)  # no earlier rollouts yet: every seed is real
     assert moved(before) == {"critic"} and "replay_critic/loss" not in out
     prior, future, control = trainer._real()
-    trainer._remember(future, control)  # every seed from now on is replayed (train.replay = 1)
+    # every seed from now on is replayed (train.replay = 1)
+    trainer._remember(future, control, torch.zeros(len(future), dtype=torch.long))
     before = weights()
     trainer.optimisers["critic"].zero_grad(set_to_none=True)
     out = trainer.critic_step(1, False)

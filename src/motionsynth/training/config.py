@@ -144,6 +144,9 @@ class TrainConfig:
     replay_from: float = 0.0  # rollout: no seed is replayed before this share of training (iterations or max_seconds)
     replay_until: float = 1.0  # rollout: nor from this share on: the end of the training sees real seeds only
     replay_critic: bool = False  # rollout: a second critic for the rollouts from replayed seeds
+    # rollout: 0 draws replayed seeds evenly from the buffer (half are one rollout deep); N draws them in proportion
+    # to how many rollouts deep each is, among those under N deep, so training sees up to N rollouts into a run
+    replay_depth: int = 0
     critic_seed_frames: int = -1  # rollout: the seed's last frames the critic sees before the rollout; -1 = all
     random_seams: int = 0  # rollout: the fewest of each call's frames a training rollout keeps (drawn); 0 = all
     mirror: float = 0.5  # rollout: share of real training sequences mirrored left/right
@@ -189,6 +192,8 @@ class TrainConfig:
             raise ConfigError(
                 f"train.replay_until ({self.replay_until}) must be more than train.replay_from ({self.replay_from})"
             )
+        if self.replay_depth < 0:
+            raise ConfigError(f"train.replay_depth must be 0 (an even draw) or more, got {self.replay_depth}")
         if self.critic_seed_frames < -1:
             raise ConfigError(
                 f"train.critic_seed_frames must be -1 (the whole seed) or more, got {self.critic_seed_frames}"
@@ -275,11 +280,15 @@ class Config:
                 f"loss.classification_windows = 'shifted' starts a window up to model.future - 1 ({m.future - 1}) "
                 f"frames into the seed, which has model.prior = {m.prior} frames"
             )
-        if t.replay_critic and not (self.rollout_training and t.replay > 0):
-            raise ConfigError(
-                "train.replay_critic judges the rollouts from replayed seeds: it needs train.algorithm 'rollout' "
-                f"and train.replay > 0, got train.algorithm {t.algorithm!r} and train.replay {t.replay}"
-            )
+        for key, what in (
+            ("replay_critic", "judges the rollouts from replayed seeds"),
+            ("replay_depth", "chooses which rollout ends are replayed as seeds"),
+        ):
+            if getattr(t, key) and not (self.rollout_training and t.replay > 0):
+                raise ConfigError(
+                    f"train.{key} {what}: it needs train.algorithm 'rollout' "
+                    f"and train.replay > 0, got train.algorithm {t.algorithm!r} and train.replay {t.replay}"
+                )
         if t.random_seams:
             self._check_random_seams()
         if t.critic_seed_frames != -1 and not self.rollout_training:

@@ -114,6 +114,7 @@ class RolloutTrainer(AdversarialTrainer):
         self.mirror_order = torch.as_tensor(list(mirror), device=context.device)
         self.replay_seeds: torch.Tensor | None = None  # (R, P, C) the ends of earlier rollouts
         self.replay_controls: torch.Tensor | None = None
+        self.replay_depths: torch.Tensor | None = None  # (R,) how many rollouts deep each end is
 
     # --- data ---------------------------------------------------------------------------
 
@@ -140,25 +141,49 @@ class RolloutTrainer(AdversarialTrainer):
         t = self.config.train
         return t.replay > 0 and t.replay_from <= self._done(iteration) < t.replay_until
 
-    def _seeds(self, prior: torch.Tensor, control: torch.Tensor, iteration: int) -> tuple[torch.Tensor, torch.Tensor]:
-        """Real seeds with a share replaced by ends of earlier rollouts (and their controls)."""
+    def _seeds(
+        self, prior: torch.Tensor, control: torch.Tensor, iteration: int
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Real seeds with a share replaced by ends of earlier rollouts (and their controls), and
+        (B,) how many rollouts deep each seed is (0: real)."""
         share = self.config.train.replay
+        depth = torch.zeros(len(prior), dtype=torch.long, device=prior.device)
         if self.replay_seeds is None or not self._replaying(iteration):
-            return prior, control
+            return prior, control, depth
         take = torch.rand(len(prior), generator=self.random).to(prior.device) < share
-        pick = torch.randint(0, len(self.replay_seeds), (len(prior),), generator=self.random).to(prior.device)
+        pick = self._picks(len(prior))
+        if pick is None:
+            return prior, control, depth
+        pick = pick.to(prior.device)
         seeds = torch.where(take[:, None, None], self.replay_seeds[pick], prior)
         controls = torch.where(take[:, None], self.replay_controls[pick], control)
-        return seeds, controls
+        return seeds, controls, torch.where(take, self.replay_depths[pick], depth)
 
-    def _remember(self, fake: torch.Tensor, control: torch.Tensor) -> None:
-        ends, controls = fake[:, -self.config.model.prior :].detach(), control.detach()
+    def _picks(self, count: int) -> torch.Tensor | None:
+        """``count`` rows of the replay buffer, drawn evenly, or with ``train.replay_depth`` = N
+        in proportion to each end's depth among the ends under N rollouts deep, so that seeds
+        reach about N rollouts into a run (the even draw's halve with each rollout of depth);
+        None when no end is under N deep."""
+        n = self.config.train.replay_depth
+        if not n:
+            return torch.randint(0, len(self.replay_seeds), (count,), generator=self.random)
+        depth = self.replay_depths.cpu()
+        weights = torch.where(depth < n, depth, torch.zeros_like(depth)).double()
+        if not weights.sum():
+            return None
+        return torch.multinomial(weights, count, replacement=True, generator=self.random)
+
+    def _remember(self, fake: torch.Tensor, control: torch.Tensor, depth: torch.Tensor) -> None:
+        """Keeps the last prior frames of each rollout, its control and its depth (its seed's
+        plus one), newest first, for the last 4 batches."""
+        ends, controls, depths = fake[:, -self.config.model.prior :].detach(), control.detach(), depth + 1
         if self.replay_seeds is None:
-            self.replay_seeds, self.replay_controls = ends, controls
+            self.replay_seeds, self.replay_controls, self.replay_depths = ends, controls, depths
         else:
             keep = 4 * self.config.train.batch_size
             self.replay_seeds = torch.cat([ends, self.replay_seeds])[:keep]
             self.replay_controls = torch.cat([controls, self.replay_controls])[:keep]
+            self.replay_depths = torch.cat([depths, self.replay_depths])[:keep]
 
     def _keep(self) -> int | None:
         """How many of each call's frames this rollout keeps: all (None), or with
@@ -233,7 +258,7 @@ class RolloutTrainer(AdversarialTrainer):
 
     def critic_step(self, iteration: int, norms: bool) -> dict:
         prior, future, real_control = self._real()
-        seeds, control = self._seeds(prior, real_control, iteration)
+        seeds, control, _ = self._seeds(prior, real_control, iteration)
         with torch.no_grad():
             fake = self._rollout(self.rollout, seeds, control, keep=self._keep())
         real, generated = self._judged(prior, future), self._judged(seeds, fake)
@@ -560,10 +585,10 @@ class RolloutTrainer(AdversarialTrainer):
         try:
             for g in range(t.n_generator):
                 prior, future, real_control = self._real()
-                seeds, control = self._seeds(prior, real_control, iteration)
+                seeds, control, depth = self._seeds(prior, real_control, iteration)
                 if w.diversity:
-                    prior, future, seeds, control, real_control = self._paired(
-                        prior, future, seeds, control, real_control
+                    prior, future, seeds, control, real_control, depth = self._paired(
+                        prior, future, seeds, control, real_control, depth
                     )
                 generator.unramped_first = [] if ramped else None  # each chunk's own first frame
                 keep = self._keep()
@@ -631,10 +656,11 @@ class RolloutTrainer(AdversarialTrainer):
                 for name in learning:
                     self.optimisers[name].step()
                 self._update_average(average_updates(iteration, t.n_generator, g))
-                self._remember(fake, control)
+                self._remember(fake, control, depth)
                 for k, v in terms.items():
                     totals[f"generator/{k}"] += float(v.detach()) / t.n_generator
                 totals["generator/loss"] += float(loss.detach()) / t.n_generator
+                totals["generator/seed_depth"] += float(depth.float().mean()) / t.n_generator  # 0: real
         finally:
             generator.unramped_first = generator.given_codes = generator.recorded_priors = None
             for network in frozen:
@@ -643,7 +669,7 @@ class RolloutTrainer(AdversarialTrainer):
 
     def state_dict(self) -> dict:
         state = super().state_dict()
-        state["replay"] = {"seeds": self.replay_seeds, "controls": self.replay_controls}
+        state["replay"] = {"seeds": self.replay_seeds, "controls": self.replay_controls, "depths": self.replay_depths}
         return state
 
     def load_state_dict(self, state: dict) -> None:
@@ -653,3 +679,7 @@ class RolloutTrainer(AdversarialTrainer):
         device = self.context.device
         self.replay_seeds = None if seeds is None else seeds.to(device)
         self.replay_controls = None if controls is None else controls.to(device)
+        depths = replay.get("depths")  # a checkpoint from before train.replay_depth: one rollout deep
+        if depths is None and seeds is not None:
+            depths = torch.ones(len(seeds), dtype=torch.long)
+        self.replay_depths = None if depths is None else depths.to(device)
