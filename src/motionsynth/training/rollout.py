@@ -10,7 +10,8 @@ Differences from Algorithm 1 (training/trainers.py, kept as the paper's):
 - a share ``train.replay`` of each batch's seeds are the last frames of the generator's own
   earlier rollouts: the critic then judges motion that has already run for several chunks,
   which is where long rollouts drift (exposure bias; acLSTM and MotionVAE train on their
-  own outputs for the same reason);
+  own outputs for the same reason); with ``train.replay_depth``, the ends are drawn in
+  proportion to how many rollouts deep they are, so training reaches further into a run;
 - with ``train.replay_critic``, a second critic judges the rollouts from replayed seeds and the
   first only those from real seeds, so the one that judges the short horizon after a real seed
   spends nothing on telling generated seeds from real ones;
@@ -162,8 +163,8 @@ class RolloutTrainer(AdversarialTrainer):
     def _picks(self, count: int) -> torch.Tensor | None:
         """``count`` rows of the replay buffer, drawn evenly, or with ``train.replay_depth`` = N
         in proportion to each end's depth among the ends under N rollouts deep, so that seeds
-        reach about N rollouts into a run (the even draw's halve with each rollout of depth);
-        None when no end is under N deep."""
+        reach about N rollouts into a run (the even draw's shares halve with each rollout of
+        depth); None when no end is under N deep."""
         n = self.config.train.replay_depth
         if not n:
             return torch.randint(0, len(self.replay_seeds), (count,), generator=self.random)
