@@ -464,7 +464,11 @@ def test_classification_target_real_asks_each_chunk_for_the_real_windows_belief(
     batches, real = [], trainer._real
     trainer._real = lambda: batches.append(real()) or batches[-1]
     # the second half of the seeds replayed (here: the real seeds played backwards)
-    trainer._seeds = lambda prior, control, iteration: (torch.cat([prior[: b // 2], prior[b // 2 :].flip(1)]), control)
+    trainer._seeds = lambda prior, control, iteration: (
+        torch.cat([prior[: b // 2], prior[b // 2 :].flip(1)]),
+        control,
+        (torch.arange(b) >= b // 2).long(),
+    )
     outputs = []
     classifier.register_forward_hook(lambda module, args, out: outputs.append((args[0].detach(), out.detach())))
     totals = trainer.generator_step(0, False)
@@ -815,10 +819,10 @@ def test_replay_depth_draws_seeds_in_proportion_to_their_depth_under_its_cap(pre
     assert torch.equal(shown.long(), depth)  # each seed comes with its own end's depth
     assert set(depth.tolist()) == {1, 2}  # none 3 deep: the cap
     assert float((depth == 2).float().mean()) == pytest.approx(2 / 3, abs=0.04)  # weights 2 : 1
-    even = trainer()
+    even = trainer("train.replay_depth=0")
     filled(even)
     _, depth = draws(even, prior, control)
-    assert float((depth == 3).float().mean()) == pytest.approx(1 / 3, abs=0.04)  # the even draw, the default
+    assert float((depth == 3).float().mean()) == pytest.approx(1 / 3, abs=0.04)  # the even draw
     capped = trainer("train.replay_depth=1")  # every end is 1 or more deep: nothing to replay
     filled(capped)
     seeds, _, depth = capped._seeds(prior, control, 0)
@@ -838,8 +842,7 @@ def test_replay_depth_draws_seeds_in_proportion_to_their_depth_under_its_cap(pre
     assert again.replay_depths.tolist() == [1] * len(deep.replay_seeds)
     with pytest.raises(ConfigError, match="train.replay_depth must be 0 .* got -1"):
         Config.from_toml("improved", ["train.replay_depth=-1"])
-    with pytest.raises(ConfigError, match="train.replay_depth chooses which rollout ends .* train.replay 0.0"):
-        Config.from_toml("improved", ["train.replay_depth=9", "train.replay=0.0"])
+    Config.from_toml("improved", ["train.replay=0.0", "train.replay_depth=9"])  # no replay: nothing to draw, no error
     with pytest.raises(ConfigError, match="train.replay_depth .* got train.algorithm 'paper'"):
         Config.from_toml("paper", ["train.replay_depth=9"])
 
@@ -1272,7 +1275,11 @@ def test_reconstruction_term_rebuilds_real_windows_from_the_posteriors_noise_aft
     prior, future, control = trainer._real()
     replayed = torch.arange(len(prior)) < 3  # three seeds replayed, the rest real
     trainer._real = lambda: (prior, future, control)
-    trainer._seeds = lambda p, c, iteration: (torch.where(replayed[:, None, None], p.flip(0) + 0.5, p), c)
+    trainer._seeds = lambda p, c, iteration: (
+        torch.where(replayed[:, None, None], p.flip(0) + 0.5, p),
+        c,
+        replayed.long(),
+    )
     seen, rollout = [], trainer._rollout
     trainer._rollout = lambda rolled, seeds, c, noise=None, keep=None: (
         seen.append((noise, rollout(rolled, seeds, c, noise, keep))) or (seen[-1][1])

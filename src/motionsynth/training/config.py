@@ -280,15 +280,16 @@ class Config:
                 f"loss.classification_windows = 'shifted' starts a window up to model.future - 1 ({m.future - 1}) "
                 f"frames into the seed, which has model.prior = {m.prior} frames"
             )
-        for key, what in (
-            ("replay_critic", "judges the rollouts from replayed seeds"),
-            ("replay_depth", "chooses which rollout ends are replayed as seeds"),
-        ):
-            if getattr(t, key) and not (self.rollout_training and t.replay > 0):
-                raise ConfigError(
-                    f"train.{key} {what}: it needs train.algorithm 'rollout' "
-                    f"and train.replay > 0, got train.algorithm {t.algorithm!r} and train.replay {t.replay}"
-                )
+        if t.replay_critic and not (self.rollout_training and t.replay > 0):
+            raise ConfigError(
+                "train.replay_critic judges the rollouts from replayed seeds: it needs train.algorithm 'rollout' "
+                f"and train.replay > 0, got train.algorithm {t.algorithm!r} and train.replay {t.replay}"
+            )
+        if t.replay_depth and not self.rollout_training:  # with train.replay = 0 it has nothing to draw: harmless
+            raise ConfigError(
+                "train.replay_depth chooses which of the rollout trainer's ends are replayed as seeds: it needs "
+                f"train.algorithm 'rollout', got train.algorithm {t.algorithm!r}"
+            )
         if t.random_seams:
             self._check_random_seams()
         if t.critic_seed_frames != -1 and not self.rollout_training:
