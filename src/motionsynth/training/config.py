@@ -144,7 +144,7 @@ class TrainConfig:
     replay_from: float = 0.0  # rollout: no seed is replayed before this share of training (iterations or max_seconds)
     replay_until: float = 1.0  # rollout: nor from this share on: the end of the training sees real seeds only
     replay_critic: bool = False  # rollout: a second critic for the rollouts from replayed seeds
-    # rollout: 0 draws replayed seeds evenly from the buffer (half are one rollout deep); N draws them in proportion
+    # rollout: 0 draws replayed seeds evenly from the buffer (most are one rollout deep); N draws them in proportion
     # to how many rollouts deep each is, among those under N deep, so training sees up to N rollouts into a run
     replay_depth: int = 0
     critic_seed_frames: int = -1  # rollout: the seed's last frames the critic sees before the rollout; -1 = all
