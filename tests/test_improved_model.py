@@ -923,14 +923,14 @@ def test_replay_critic_judges_the_rollouts_from_replayed_seeds_and_the_critic_th
     assert all(p.grad is None for p in trainer.networks["critic"].parameters())  # not even scored
     half = torch.arange(len(prior)) < len(prior) // 2  # the first half of the seeds replayed
     seeds = torch.where(half[:, None, None], prior.roll(1, dims=0), prior)
-    judges = dict(trainer._judges(prior, seeds))
+    judges = dict(trainer._judges(~half))
     assert torch.equal(judges["critic"], ~half) and torch.equal(judges["replay_critic"], half)
     sequence = torch.cat([seeds, future], 1)
     with torch.no_grad():
         scores = torch.where(
             half, trainer.networks["replay_critic"](sequence, control), trainer.networks["critic"](sequence, control)
         )
-        adversarial = float(trainer._adversarial(prior, seeds, future, control))
+        adversarial = float(trainer._adversarial(~half, seeds, future, control))
         one_critic = -float(trainer.networks["critic"](sequence, control).mean())
     assert adversarial == pytest.approx(-float(scores.mean()), rel=1e-5)
     assert adversarial != pytest.approx(one_critic, rel=1e-3)
@@ -939,7 +939,7 @@ def test_replay_critic_judges_the_rollouts_from_replayed_seeds_and_the_critic_th
     with pytest.raises(ConfigError, match="train.replay_critic .* got train.algorithm 'paper'"):
         Config.from_toml("paper", ["train.replay_critic=true"])
     plain = _session(Config.from_toml("improved", SMALL), prepared, Context(0, 1, torch.device("cpu"))).trainer
-    assert "replay_critic" not in plain.networks and [n for n, _ in plain._judges(prior, seeds)] == ["critic"]
+    assert "replay_critic" not in plain.networks and [n for n, _ in plain._judges(~half)] == ["critic"]
 
 
 def test_critic_seed_frames_shows_the_critic_only_the_seeds_last_frames(prepared):
@@ -955,7 +955,7 @@ def test_critic_seed_frames_shows_the_critic_only_the_seeds_last_frames(prepared
 
     def score(t, seeds):
         with torch.no_grad():
-            return float(t._adversarial(prior, seeds, future, control))
+            return float(t._adversarial(torch.ones(len(seeds), dtype=torch.bool), seeds, future, control))
 
     assert score(short, early) == score(short, prior) != score(short, late)
     assert score(whole, early) != score(whole, prior)
@@ -1076,22 +1076,21 @@ def test_speed_term_compares_each_chunks_speed_with_the_real_windows_after_real_
     config = Config.from_toml("improved", ["loss.speed=1.0", *SMALL])
     trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
 
-    def speed(prior, future, seeds, fake):  # as the generator step calls it
-        return trainer._speed(trainer._after_real_seeds(prior, future, seeds, fake), fake)
+    def speed(prior, future, fresh, fake):  # as the generator step calls it
+        return trainer._speed(trainer._after_real_seeds(prior, future, fresh, fake), fake)
 
     prior, future, _ = trainer._real()
-    assert float(speed(prior, future, prior, future)) < 1e-6  # the real continuation itself
+    real = torch.ones(len(prior), dtype=torch.bool)  # every seed real
+    assert float(speed(prior, future, real, future)) < 1e-6  # the real continuation itself
     busy = future.clone()
     busy[:, 50:75] = future[:, 50:75] + 0.05 * torch.randn_like(future[:, 50:75])  # chunk 3 jitters
-    assert float(speed(prior, future, prior, busy)) > 0.1
+    assert float(speed(prior, future, real, busy)) > 0.1
     still = prior[:, -1:].expand_as(future)  # holds the seed's last pose: log speed far below the real one
-    assert float(speed(prior, future, prior, still)) > 3.0
-    replayed = prior + 1.0  # seeds from earlier rollouts: no real window to compare with
-    assert float(speed(prior, future, replayed, still)) == 0.0
-    half = prior.clone()
-    half[::2] += 1.0
+    assert float(speed(prior, future, real, still)) > 3.0
+    assert float(speed(prior, future, ~real, still)) == 0.0  # replayed seeds: no real window to compare with
+    half = torch.arange(len(prior)) % 2 == 1  # every other seed replayed
     assert float(speed(prior, future, half, still)) == pytest.approx(
-        float(speed(prior[1::2], future[1::2], prior[1::2], still[1::2])), rel=1e-5
+        float(speed(prior[1::2], future[1::2], real[1::2], still[1::2])), rel=1e-5
     )
     assert trainer.generator_step(0, False)["generator/speed"] > 1.0  # an untrained generator holds the pose
     _refused_off_the_rollout_trainer_and_when_negative("speed")
@@ -1099,13 +1098,15 @@ def test_speed_term_compares_each_chunks_speed_with_the_real_windows_after_real_
 
 def _contact_setting(prepared, *settings):
     """The rollout trainer's contact term on (prior, future, seeds, fake), the rollouts' controls
-    those of the real windows unless given, and the trainer."""
+    those of the real windows unless given, the seeds real when given as ``prior`` itself and
+    replayed otherwise, and the trainer."""
     config = Config.from_toml("improved", ["loss.contact=1.0", *settings, *SMALL])
     trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
     prior, future, control = trainer._real()
 
     def contact(prior, future, seeds, fake, controls=None):
-        return trainer._contact(prior, future, seeds, fake, control, control if controls is None else controls)
+        fresh = torch.full((len(seeds),), seeds is prior)
+        return trainer._contact(prior, future, seeds, fresh, fake, control, control if controls is None else controls)
 
     return trainer, prior, future, control, contact
 
@@ -1129,7 +1130,7 @@ def test_contact_term_counts_only_ground_sliding_beyond_the_real_windows_after_r
     lifted = trainer._metres(_glide(trainer, future, 0.02))
     lifted[..., 2] += 1.0  # the same glide a metre up in the air: no foot on the ground
     assert float(contact(prior, future, prior, trainer._normalised(lifted))) == 0.0
-    replayed = prior + 1.0  # seeds from earlier rollouts: no real window to compare with
+    replayed = prior.clone()  # seeds from earlier rollouts: no real window to compare with
     assert float(contact(prior, future, replayed, _glide(trainer, future, 0.02))) == 0.0
     assert "generator/contact" in trainer.generator_step(0, False)
     _refused_off_the_rollout_trainer_and_when_negative("contact")
@@ -1149,7 +1150,10 @@ def test_contact_by_weighs_each_labels_rollouts_by_its_own_weight(prepared):
     slid = _glide(trainer, future, 0.02)
 
     def mean_of(rows):  # the plain term (weight 1 for every label) on some rollouts only
-        return float(unweighed._contact(prior[rows], future[rows], prior[rows], slid[rows], control, control[rows]))
+        real = torch.ones(int(rows.sum()), dtype=torch.bool)
+        return float(
+            unweighed._contact(prior[rows], future[rows], prior[rows], real, slid[rows], control, control[rows])
+        )
 
     # lift's rollouts at 1.5 / 0.5 = 3 times the others' weight
     expected = (3.0 * int(lift.sum()) * mean_of(lift) + int((~lift).sum()) * mean_of(~lift)) / len(lift)
@@ -1175,8 +1179,9 @@ def test_posture_term_holds_each_controls_share_of_bent_frames_after_replayed_se
     trainer = _session(config, prepared, Context(rank=0, world=1, device=torch.device("cpu"))).trainer
     prior, future, control = trainer._real()
 
-    def posture(seeds, fake, controls=control):
-        return float(trainer._posture(prior, future, seeds, fake, controls, control))
+    def posture(seeds, fake, controls=control):  # seeds real when given as prior itself, else replayed
+        fresh = torch.full((len(seeds),), seeds is prior)
+        return float(trainer._posture(prior, future, seeds, fresh, fake, controls, control))
 
     replayed = prior.roll(1, dims=0)  # the ends of earlier rollouts, each with its own control
     assert posture(replayed, future.roll(1, dims=0), control.roll(1, dims=0)) < 1e-6  # bends as real ones do

@@ -204,15 +204,15 @@ class RolloutTrainer(AdversarialTrainer):
     def _rollout(self, rolled, seeds, control, noise: torch.Tensor | None = None, keep: int | None = None):
         return rolled(seeds, control, self._noises(len(seeds), keep) if noise is None else noise, keep)
 
-    def _encoded(self, prior, future, seeds, control, noise, keep=None) -> tuple[torch.Tensor, torch.Tensor, tuple]:
+    def _encoded(self, prior, future, fresh, control, noise, keep=None) -> tuple[torch.Tensor, torch.Tensor, tuple]:
         """``loss.reconstruction``: (noise, encoded rows, the posterior's (B, K, n) means and
         log-variances). A share ``loss.reconstruction_share`` of the rollouts from real seeds take
         their bottleneck noise from the posterior encoder of their real window, drawn with the
         reparameterisation; with ``keep`` (``_keep``) each call takes the code of the chunk of
         the real window it starts in."""
         n = self.config.model.noise
-        draw = torch.rand(len(seeds), generator=self.random).to(seeds.device)
-        rows = self._fresh(prior, seeds) & (draw < self.config.loss.reconstruction_share)
+        draw = torch.rand(len(prior), generator=self.random).to(prior.device)
+        rows = fresh & (draw < self.config.loss.reconstruction_share)
         mean, log_variance = self.wrapped["posterior"](torch.cat([prior, future], 1), control)
         epsilon = torch.randn(mean.shape, generator=self.random).to(mean.device)
         code = mean + (0.5 * log_variance).exp() * epsilon  # (B, K, n)
@@ -259,12 +259,12 @@ class RolloutTrainer(AdversarialTrainer):
 
     def critic_step(self, iteration: int, norms: bool) -> dict:
         prior, future, real_control = self._real()
-        seeds, control, _ = self._seeds(prior, real_control, iteration)
+        seeds, control, depth = self._seeds(prior, real_control, iteration)
         with torch.no_grad():
             fake = self._rollout(self.rollout, seeds, control, keep=self._keep())
         real, generated = self._judged(prior, future), self._judged(seeds, fake)
         out = {}
-        for name, rows in self._judges(prior, seeds):
+        for name, rows in self._judges(depth == 0):
             out.update(
                 self._judge(name, real[rows], generated[rows], real_control[rows], control[rows], iteration, norms)
             )
@@ -272,13 +272,12 @@ class RolloutTrainer(AdversarialTrainer):
             out.update(self._twin_update(fake, control, iteration, norms))
         return out
 
-    def _judges(self, prior: torch.Tensor, seeds: torch.Tensor) -> list[tuple[str, torch.Tensor]]:
-        """Which critic judges which rows of the batch: ``critic`` all of them, or (with
-        ``train.replay_critic``) the rows from real seeds, and ``replay_critic`` the rows from
-        replayed ones; a critic with no rows is left out."""
+    def _judges(self, fresh: torch.Tensor) -> list[tuple[str, torch.Tensor]]:
+        """Which critic judges which rows of the batch (``fresh``: (B,) whether each row's seed is
+        real): ``critic`` all of them, or (with ``train.replay_critic``) the rows from real seeds,
+        and ``replay_critic`` the rows from replayed ones; a critic with no rows is left out."""
         if not self.config.train.replay_critic:
-            return [("critic", torch.ones(len(prior), dtype=torch.bool, device=prior.device))]
-        fresh = self._fresh(prior, seeds)
+            return [("critic", torch.ones_like(fresh))]
         return [(name, rows) for name, rows in (("critic", fresh), ("replay_critic", ~fresh)) if rows.any()]
 
     def _judged(self, seeds: torch.Tensor, frames: torch.Tensor) -> torch.Tensor:
@@ -304,12 +303,12 @@ class RolloutTrainer(AdversarialTrainer):
         )
         return self._critic_update(real_scores, fake_scores, penalty, iteration, norms, name)
 
-    def _adversarial(self, prior: torch.Tensor, seeds: torch.Tensor, fake: torch.Tensor, control) -> torch.Tensor:
+    def _adversarial(self, fresh: torch.Tensor, seeds: torch.Tensor, fake: torch.Tensor, control) -> torch.Tensor:
         """Eq. 8's first term over the whole batch, each rollout scored by the critic that judges
         its rows (``_judges``)."""
         sequence = self._judged(seeds, fake)
         scores = sequence.new_zeros(len(sequence))
-        for name, rows in self._judges(prior, seeds):
+        for name, rows in self._judges(fresh):
             scores = scores.index_put((rows,), self.networks[name](sequence[rows], control[rows]))
         return losses.generator_adversarial_loss(scores)
 
@@ -360,11 +359,10 @@ class RolloutTrainer(AdversarialTrainer):
         firsts = [unramped[(s - seeds.shape[1]) // f][:, None] if unramped else sequence[:, s:] for s in starts]
         return sum(losses.blend_loss(sequence[:, :s], z, w.blend_form) for s, z in zip(starts, firsts)) / len(starts)
 
-    def _after_real_seeds(self, prior: torch.Tensor, future: torch.Tensor, seeds: torch.Tensor, fake: torch.Tensor):
-        """The rollouts from real seeds (not replayed ones) beside the real windows they were
+    def _after_real_seeds(self, prior: torch.Tensor, future: torch.Tensor, fresh: torch.Tensor, fake: torch.Tensor):
+        """The rollouts from real seeds (``fresh``, not replayed ones) beside the real windows they were
         seeded from, in metres: (seed, generated, real), the latter two with the seed's last
         frame in front so their first step is the seam; None when no seed is real."""
-        fresh = self._fresh(prior, seeds)
         if not fresh.any():
             return None
         last = prior[fresh, -1:]
@@ -389,7 +387,7 @@ class RolloutTrainer(AdversarialTrainer):
 
         return ((speeds(generated) + 1e-4).log() - (speeds(real) + 1e-4).log()).abs().mean()
 
-    def _contact(self, prior, future, seeds, fake, real_control, control) -> torch.Tensor:
+    def _contact(self, prior, future, seeds, fresh, fake, real_control, control) -> torch.Tensor:
         """``loss.contact``'s term: how much faster than in real motion the ankles slide while
         near the ground (within CONTACT_HEIGHT of the seed's lowest ankle in both frames of a
         step), in centimetres per frame, as max(0, generated - real) per rollout: a real walk's
@@ -398,7 +396,6 @@ class RolloutTrainer(AdversarialTrainer):
         rollout from a replayed seed is held to the mean of the batch's real windows of its
         control (none there: it is left out). 0 when no rollout is judged. With ``loss.contact_by``
         each rollout's excess is weighed by its label's weight over ``loss.contact``."""
-        fresh = self._fresh(prior, seeds)
 
         def sliding(seed, frames):  # normalised (B, P, C), (B, T, C) -> (B,) mean horizontal ankle step in contact
             ground = self._ground(seed)
@@ -442,7 +439,7 @@ class RolloutTrainer(AdversarialTrainer):
             / self.config.loss.contact
         )
 
-    def _posture(self, prior, future, seeds, fake, control, real_control) -> torch.Tensor:
+    def _posture(self, prior, future, seeds, fresh, fake, control, real_control) -> torch.Tensor:
         """``loss.posture``'s term: for each control of the batch's rollouts from replayed seeds,
         the share of their frames that bend (the lower wrist within the scoreboard's
         ``BEND_HEIGHT`` of the seed's lowest ankle, softened over 5 cm) against the same share
@@ -457,7 +454,7 @@ class RolloutTrainer(AdversarialTrainer):
             wrist = self._metres(frames)[:, :, self.wrists, 2].amin(dim=2)
             return torch.sigmoid((BEND_HEIGHT - (wrist - ground[:, None])) / 0.05)
 
-        replayed = ~self._fresh(prior, seeds)
+        replayed = ~fresh
         if not replayed.any():
             return fake.new_zeros(())
         generated = bent(seeds[replayed], fake[replayed]).mean(dim=1)
@@ -541,19 +538,14 @@ class RolloutTrainer(AdversarialTrainer):
                 distances.append(distance(mine, theirs))
         return torch.stack(distances).mean() if distances else none
 
-    @staticmethod
-    def _fresh(prior: torch.Tensor, seeds: torch.Tensor) -> torch.Tensor:
-        """(B,) whether each rollout's seed is the real one (not replayed by ``_seeds``)."""
-        return (seeds == prior).flatten(1).all(dim=1)
-
-    def _real_beliefs(self, classifier, prior, future, seeds, control, shift=None) -> torch.Tensor:
+    def _real_beliefs(self, classifier, prior, future, fresh, control, shift=None) -> torch.Tensor:
         """``loss.classification_target = "real"``: the classification term's target for each
         chunk of a rollout from a real seed is the control classifier's belief on the real
         window's chunk at the same place, so a generated chunk is asked to be as recognisable
         as the real motion that followed its seed, no more (a still stretch of a lift is
         ambiguous in the real data too); chunks of replayed seeds keep their one-hot label. With
         ``shift`` (``_shifts``), the real windows are shifted as the generated ones are."""
-        fresh = self._fresh(prior, seeds).repeat_interleave(self.config.train.rollout_chunks)
+        fresh = fresh.repeat_interleave(self.config.train.rollout_chunks)
         real_chunks, labels = self._windows(prior, future, control, shift)
         with torch.no_grad():
             believed = losses.beliefs(classifier(real_chunks), self.fields)
@@ -591,11 +583,12 @@ class RolloutTrainer(AdversarialTrainer):
                     prior, future, seeds, control, real_control, depth = self._paired(
                         prior, future, seeds, control, real_control, depth
                     )
+                fresh = depth == 0  # the rollouts from real seeds
                 generator.unramped_first = [] if ramped else None  # each chunk's own first frame
                 keep = self._keep()
                 noise = self._noises(len(seeds), keep)
                 if w.reconstruction:
-                    noise, encoded, posterior = self._encoded(prior, future, seeds, control, noise, keep)
+                    noise, encoded, posterior = self._encoded(prior, future, fresh, control, noise, keep)
                     if generator.config.learned_prior:
                         generator.given_codes, generator.recorded_priors = encoded, []
                 fake = self._rollout(self.wrapped["rollout"], seeds, control, noise, keep)
@@ -606,25 +599,25 @@ class RolloutTrainer(AdversarialTrainer):
                 shift = self._shifts(len(fake))
                 chunks, labels = self._windows(seeds, fake, control, shift)
                 if w.classification_target == "real":
-                    target = self._real_beliefs(classifier, prior, future, seeds, control, shift)
+                    target = self._real_beliefs(classifier, prior, future, fresh, control, shift)
                     judged = losses.soft_classification_loss
                 else:
                     target, judged = labels, losses.classification_loss
                 classification = judged(self._scoped(classifier(chunks)), self._scoped(target), self.fields)
                 terms = {
-                    "adversarial": self._adversarial(prior, seeds, fake, control),
+                    "adversarial": self._adversarial(fresh, seeds, fake, control),
                     "blend": self._blend(seeds, fake, unramped, keep),
                     "classification": classification,
                 }
                 weights = {"adversarial": 1.0, "blend": w.blend, "classification": w.classification}
                 if w.speed:
-                    terms["speed"] = self._speed(self._after_real_seeds(prior, future, seeds, fake), fake)
+                    terms["speed"] = self._speed(self._after_real_seeds(prior, future, fresh, fake), fake)
                     weights["speed"] = w.speed
                 if w.contact:
-                    terms["contact"] = self._contact(prior, future, seeds, fake, real_control, control)
+                    terms["contact"] = self._contact(prior, future, seeds, fresh, fake, real_control, control)
                     weights["contact"] = w.contact
                 if w.posture:
-                    terms["posture"] = self._posture(prior, future, seeds, fake, control, real_control)
+                    terms["posture"] = self._posture(prior, future, seeds, fresh, fake, control, real_control)
                     weights["posture"] = w.posture
                 if w.spectrum:
                     terms["spectrum"] = self._spectrum(fake, future, control, real_control)
