@@ -5,15 +5,19 @@ Per folder, model and action, the script takes the held-out windows whose seeds 
 each from its seed with the model, as the scoreboard's short horizon does (a window's length).
 It prints, at several frames after the seed, how far the body has moved from the seed's last
 pose (the joint that has moved furthest, metres, averaged over the windows), real continuations
-first; then, over all the held-out windows of the action, the share of continuations in which
-no joint ever moves 0.25 m from the seed's last pose ("stays put"). A generator that waits too
-long after a still seed turns stretches of standing about into whole clips of it, and a
-classifier trained on its clips learns standing about as whichever action stands about most
-(docs/trials/arms-feet-and-30s.md, "How soon the generator sets off"). With ``--cas`` it also trains
-the scoreboard's CAS classifiers (its seeds, its classifier, its cached real-trained side) on
-the clips generated from the training seeds twice, with and without the continuations that
-stay put, and prints both scores and the recall of the real held-out clips that stay put and
-that move (takes a few minutes per model):
+first; over all the held-out windows of the action, the share of continuations in which no
+joint ever moves 0.25 m from the seed's last pose ("stays put"); and over all of them too, how
+far each generator call (model.future frames; the real windows cut the same way) travels from
+its own start pose at several of its frames, the first call and the later ones apart (real
+motion goes on moving away over a call; a generator that darts from each call's start and
+hovers there does not). A generator that waits too long after a still seed turns stretches
+of standing about into whole clips of it, and a classifier trained on its clips learns
+standing about as whichever action stands about most (docs/trials/arms-feet-and-30s.md, "How
+soon the generator sets off"). With ``--cas`` it also trains the scoreboard's CAS classifiers
+(its seeds, its classifier, its cached real-trained side) on the clips generated from the
+training seeds twice, with and without the continuations that stay put, and prints both
+scores and the recall of the real held-out clips that stay put and that move (takes a few
+minutes per model):
 
     python benchmarks/bench_onset.py DIR [DIR ...] [--model improved] [--cas]
 
@@ -36,6 +40,7 @@ from motionsynth.generation.synthesizer import generate_for_windows
 from motionsynth.workflows.compare import _cas_reference
 
 FRAMES = (5, 10, 20, 35, 50, 75, 100)  # after the seed, 1-based
+TRAVEL_FRAMES = (1, 5, 10, 15, 20, 25)  # of a call, 1-based
 PUT = 0.25  # metres: a continuation whose joints all stay this close to the seed's last pose stays put
 
 
@@ -51,6 +56,22 @@ def stillest(windows: np.ndarray, prior: int, share: float = 0.25) -> np.ndarray
     end = windows[:, prior - 10 : prior]
     speed = np.linalg.norm(np.diff(end, axis=1), axis=-1).mean(axis=(1, 2))
     return np.flatnonzero(speed <= np.quantile(speed, share))
+
+
+def travel(sequences: np.ndarray, prior: int, future: int) -> tuple[np.ndarray, np.ndarray]:
+    """(N, P + K F, J, 3) seed and continuation -> the largest joint displacement from each
+    call's start pose (the frame before it) at each of its F frames (m, averaged over the
+    sequences): (F,) for the first call and (F,) averaged over the later ones."""
+    calls = []
+    for start in range(prior, sequences.shape[1] - future + 1, future):
+        calls.append(moved(sequences[:, start : start + future], sequences[:, start - 1]).mean(axis=0))
+    return calls[0], np.mean(calls[1:], axis=0)
+
+
+def _travel_row(name: str, sequences: np.ndarray, prior: int, future: int) -> str:
+    first, later = travel(sequences, prior, future)
+    at = [f - 1 for f in TRAVEL_FRAMES]
+    return f"  {name:9s} " + " ".join(f"{v:5.2f}" for v in first[at]) + " | " + " ".join(f"{v:5.2f}" for v in later[at])
 
 
 def _row(name: str, displacement: np.ndarray) -> str:
@@ -109,6 +130,18 @@ def main() -> None:
                 )
                 print(_row("real", real_moved[still]))
                 print(_row(model, own_moved[still]))
+                print(
+                    f"  travel from each call's start pose, all seeds; frames {TRAVEL_FRAMES}: first call | later calls"
+                )
+                print(_travel_row("real", windows, prior, synthesizer.config.model.future))
+                print(
+                    _travel_row(
+                        model,
+                        np.concatenate([windows[:, :prior], generated], 1),
+                        prior,
+                        synthesizer.config.model.future,
+                    )
+                )
             if args.cas:
                 cas_without_put(preset, prepared, synthesizer, evaluator)
 
