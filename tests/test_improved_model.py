@@ -370,6 +370,26 @@ def test_critic_projection_adds_the_controls_embedding_times_the_pooled_features
         )
 
 
+def test_critic_lags_add_the_change_of_pose_over_each_lag_to_the_critics_inputs():
+    torch.manual_seed(0)
+    plain = SequenceCritic(ModelConfig(critic_hidden=8))
+    lagged = SequenceCritic(ModelConfig(critic_hidden=8, critic_lags=(8, 25)))
+    motion, control = torch.randn(3, 60, 45), torch.eye(4)[[0, 1, 3]]
+    channels = lagged.channels(motion)
+    assert lagged.inputs == 5 * 45 + 4 and channels.shape == (3, 5 * 45, 60)
+    assert torch.equal(channels[:, : 3 * 45], plain.channels(motion))  # pose, velocity, acceleration as before
+    eight, twenty_five = channels[:, 3 * 45 : 4 * 45].transpose(1, 2), channels[:, 4 * 45 :].transpose(1, 2)
+    assert torch.allclose(eight[:, 8:], 4.0 / 8**0.5 * (motion[:, 8:] - motion[:, :-8]))
+    assert torch.allclose(eight[:, :8], 4.0 / 8**0.5 * (motion[:, :8] - motion[:, :1]))  # against the first frame
+    assert torch.allclose(twenty_five[:, 25:], 0.8 * (motion[:, 25:] - motion[:, :-25]))
+    assert lagged(motion, control).shape == (3,)
+    with pytest.raises(ConfigError, match=r"model.critic_lags must be frame lags of 2 to 500 .* got \[1, 8\]"):
+        ModelConfig(critic_lags=(1, 8))
+    with pytest.raises(ConfigError, match="model.critic_lags applies to the sequence critic of train.algorithm"):
+        Config.from_toml("paper", ["model.critic_lags=[8]"])
+    assert Config.from_toml("improved", ["model.critic_lags=[8, 25]"]).model.critic_lags == (8, 25)
+
+
 def test_critic_global_adds_an_mlp_of_the_pooled_features_and_the_control():
     torch.manual_seed(0)
     plain = SequenceCritic(ModelConfig(critic_hidden=8))

@@ -53,6 +53,9 @@ class ModelConfig:
     critic_projection: bool = False  # sequence critic: add a projection of the control onto its pooled features
     critic_global: bool = False  # sequence critic: a small MLP scores the time-averaged features of the whole sequence
     critic_spread: bool = False  # sequence critic: score the spread of pooled features per label (minibatch std)
+    critic_lags: tuple[
+        int, ...
+    ] = ()  # sequence critic: lags L (frames) of extra input channels, pose minus pose L before
     classifier_hidden: int = 64
     lstm_hidden: int = 256
     lstm_layers: int = 2
@@ -134,6 +137,11 @@ class ModelConfig:
             raise ConfigError(f"model.prefix_dropout must be in [0, 1), got {self.prefix_dropout}")
         if not 0 <= self.context <= 500:
             raise ConfigError(f"model.context must be between 0 (off) and 500 frames, got {self.context}")
+        if any(not 2 <= lag <= 500 for lag in self.critic_lags):
+            raise ConfigError(
+                f"model.critic_lags must be frame lags of 2 to 500 (1 is the velocity the critic reads already), "
+                f"got {list(self.critic_lags)}"
+            )
         if self.noise < 0:
             raise ConfigError(f"model.noise must not be negative, got {self.noise}")
         if self.learned_prior and not self.noise:

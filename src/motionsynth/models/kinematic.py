@@ -271,7 +271,11 @@ class SequenceCritic(nn.Module):
     """(B, T, C) motion and (B, Y) control -> (B,) score, for any T of at least 8 frames.
 
     Each frame's pose, its velocity and its acceleration (finite differences, the first frames
-    repeated) and the control vector are the input channels. Two strided convolutions reach a
+    repeated) and the control vector are the input channels; ``model.critic_lags`` adds, for
+    each lag L, the pose minus the pose L frames before (the first frame's for the first L
+    frames), scaled by 4 / sqrt(L): how far the body has travelled over L frames, which
+    real motion does steadily and a generator that darts from each call's start pose and
+    hovers there does not, shown to the critic directly rather than left to its deepest layers. Two strided convolutions reach a
     half-rate and a quarter-rate scale; self-attention runs at the quarter rate; each scale has
     its own 1x1 scoring layer, averaged over time, so every seam of a rollout is judged and the
     score does not depend on the length. No batch statistics: the gradient penalty is per sample.
@@ -294,7 +298,7 @@ class SequenceCritic(nn.Module):
         super().__init__()
         self.config = config
         h = config.critic_hidden
-        self.inputs = 3 * config.channels + config.control
+        self.inputs = (3 + len(config.critic_lags)) * config.channels + config.control
         self.first = conv_block(self.inputs, h, kernel=5)
         self.to_half = conv_block(h, 2 * h, kernel=4, stride=2)
         self.to_quarter = conv_block(2 * h, 2 * h, kernel=4, stride=2)
@@ -315,12 +319,20 @@ class SequenceCritic(nn.Module):
         """The half-rate (B, 2h, T/2) and quarter-rate (B, 2h, T/4) features of (B, T, C) motion."""
         check_shape("critic input", motion, (None, None, self.config.channels))
         check_shape("critic control", control, (motion.shape[0], self.config.control))
-        velocity = torch.diff(motion, dim=1, prepend=motion[:, :1])
-        acceleration = torch.diff(velocity, dim=1, prepend=velocity[:, :1])
-        frames = torch.cat([motion, 4.0 * velocity, 8.0 * acceleration], dim=-1).transpose(1, 2)
-        frames = torch.cat([frames, control[:, :, None].expand(-1, -1, motion.shape[1])], dim=1)
+        frames = torch.cat([self.channels(motion), control[:, :, None].expand(-1, -1, motion.shape[1])], dim=1)
         half = self.to_half(self.first(frames))
         return half, self.attention(self.to_quarter(half))
+
+    def channels(self, motion: torch.Tensor) -> torch.Tensor:
+        """(B, T, C) motion -> (B, (3 + lags) C, T): the pose, its velocity, its acceleration
+        and its change over each of ``model.critic_lags``."""
+        velocity = torch.diff(motion, dim=1, prepend=motion[:, :1])
+        acceleration = torch.diff(velocity, dim=1, prepend=velocity[:, :1])
+        lagged = [
+            4.0 / lag**0.5 * (motion - torch.cat([motion[:, :1].expand(-1, lag, -1), motion], 1)[:, : motion.shape[1]])
+            for lag in self.config.critic_lags
+        ]
+        return torch.cat([motion, 4.0 * velocity, 8.0 * acceleration, *lagged], dim=-1).transpose(1, 2)
 
     def forward(self, motion: torch.Tensor, control: torch.Tensor, sets: torch.Tensor | None = None) -> torch.Tensor:
         half, quarter = self.features(motion, control)

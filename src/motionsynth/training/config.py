@@ -314,7 +314,7 @@ class Config:
         if m.learned_prior and not self.loss.reconstruction:
             raise ConfigError("model.learned_prior learns its Gaussian from the posterior encoder's noise of real "
                               "futures: it needs loss.reconstruction > 0")  # fmt: skip
-        for name in ("critic_projection", "critic_global", "critic_spread"):
+        for name in ("critic_projection", "critic_global", "critic_spread", "critic_lags"):
             if getattr(m, name) and not self.rollout_training:
                 raise ConfigError(
                     f"model.{name} applies to the sequence critic of train.algorithm 'rollout' only, "
