@@ -10,10 +10,10 @@ joint ever moves 0.25 m from the seed's last pose ("stays put"); and over all of
 far each generator call (model.future frames; the real windows cut the same way) travels from
 its own start pose at several of its frames, the first call and the later ones apart (real
 motion goes on moving away over a call; a generator that darts from each call's start and
-hovers there does not). A generator that waits too long after a still seed turns stretches
-of standing about into whole clips of it, and a classifier trained on its clips learns
-standing about as whichever action stands about most (docs/trials/arms-feet-and-30s.md, "How
-soon the generator sets off"). With ``--cas`` it also trains the scoreboard's CAS classifiers
+hovers there does not), and the spread of the later calls' largest displacement. A
+generator that waits too long after a still seed turns stretches of standing about into whole
+clips of it, and a classifier trained on its clips learns standing about as whichever action
+stands about most (docs/trials/arms-feet-and-30s.md, "How soon the generator sets off"). With ``--cas`` it also trains the scoreboard's CAS classifiers
 (its seeds, its classifier, its cached real-trained side) on the clips generated from the
 training seeds twice, with and without the continuations that stay put, and prints both
 scores and the recall of the real held-out clips that stay put and that move (takes a few
@@ -58,20 +58,25 @@ def stillest(windows: np.ndarray, prior: int, share: float = 0.25) -> np.ndarray
     return np.flatnonzero(speed <= np.quantile(speed, share))
 
 
-def travel(sequences: np.ndarray, prior: int, future: int) -> tuple[np.ndarray, np.ndarray]:
-    """(N, P + K F, J, 3) seed and continuation -> the largest joint displacement from each
-    call's start pose (the frame before it) at each of its F frames (m, averaged over the
-    sequences): (F,) for the first call and (F,) averaged over the later ones."""
-    calls = []
-    for start in range(prior, sequences.shape[1] - future + 1, future):
-        calls.append(moved(sequences[:, start : start + future], sequences[:, start - 1]).mean(axis=0))
-    return calls[0], np.mean(calls[1:], axis=0)
+def travel(sequences: np.ndarray, prior: int, future: int) -> list[np.ndarray]:
+    """(N, P + K F, J, 3) seed and continuation -> per call, (N, F): the largest joint
+    displacement from the call's start pose (the frame before it) at each of its frames, m."""
+    starts = range(prior, sequences.shape[1] - future + 1, future)
+    return [moved(sequences[:, s : s + future], sequences[:, s - 1]) for s in starts]
 
 
 def _travel_row(name: str, sequences: np.ndarray, prior: int, future: int) -> str:
-    first, later = travel(sequences, prior, future)
+    """The mean travel at TRAVEL_FRAMES of the first call and of the later ones, and the 10th,
+    50th and 90th percentiles of the later calls' largest displacement with the share past 0.3 m."""
+    first, *later = travel(sequences, prior, future)
     at = [f - 1 for f in TRAVEL_FRAMES]
-    return f"  {name:9s} " + " ".join(f"{v:5.2f}" for v in first[at]) + " | " + " ".join(f"{v:5.2f}" for v in later[at])
+    mean_later = np.mean([d.mean(axis=0) for d in later], axis=0)
+    largest = np.concatenate([d.max(axis=1) for d in later])
+    spread = " ".join(f"{v:.2f}" for v in np.percentile(largest, [10, 50, 90]))
+    return (
+        f"  {name:9s} " + " ".join(f"{v:5.2f}" for v in first.mean(axis=0)[at]) + " | "
+        + " ".join(f"{v:5.2f}" for v in mean_later[at]) + f" | {spread}, {np.mean(largest > 0.3):.2f}"
+    )  # fmt: skip
 
 
 def _row(name: str, displacement: np.ndarray) -> str:
@@ -131,7 +136,8 @@ def main() -> None:
                 print(_row("real", real_moved[still]))
                 print(_row(model, own_moved[still]))
                 print(
-                    f"  travel from each call's start pose, all seeds; frames {TRAVEL_FRAMES}: first call | later calls"
+                    f"  travel from each call's start pose, all seeds; frames {TRAVEL_FRAMES}: first call | later "
+                    "calls | their largest: 10th / 50th / 90th percentile, share past 0.3 m"
                 )
                 print(_travel_row("real", windows, prior, synthesizer.config.model.future))
                 print(
