@@ -1,23 +1,23 @@
 """How soon does a generator set off from a still seed? From `motionsynth compare` folders.
 
 Per folder, model and action, the script takes the held-out windows whose seeds end stillest
-(the quarter with the lowest mean joint speed over the seed's last 10 frames) and continues
-each from its seed with the model, as the scoreboard's short horizon does (a window's length).
-It prints, at several frames after the seed, how far the body has moved from the seed's last
-pose (the joint that has moved furthest, metres, averaged over the windows), real continuations
-first; over all the held-out windows of the action, the share of continuations in which no
-joint ever moves 0.25 m from the seed's last pose ("stays put"); and over all of them too, how
-far each generator call (model.future frames; the real windows cut the same way) travels from
-its own start pose at several of its frames, the first call and the later ones apart (real
-motion goes on moving away over a call; a generator that darts from each call's start and
-hovers there does not), and the spread of the later calls' largest displacement. A
-generator that waits too long after a still seed turns stretches of standing about into whole
-clips of it, and a classifier trained on its clips learns standing about as whichever action
-stands about most (docs/trials/arms-feet-and-30s.md, "How soon the generator sets off"). With ``--cas`` it also trains the scoreboard's CAS classifiers
-(its seeds, its classifier, its cached real-trained side) on the clips generated from the
-training seeds twice, with and without the continuations that stay put, and prints both
-scores and the recall of the real held-out clips that stay put and that move (takes a few
-minutes per model):
+(the quarter with the lowest mean joint speed over the seed's last 10 frames) and continues each
+from its seed with the model, as the scoreboard's short horizon does (a window's length). It
+prints, at several frames after the seed, how far the body has moved from the seed's last pose
+(the joint that has moved furthest, metres, averaged over the windows), real continuations
+first; over all the held-out windows of the action, the share of continuations in which no joint
+ever moves 0.25 m from the seed's last pose ("stays put"); and over all of them too, how far
+each generator call (model.future frames; the real windows cut the same way) travels from its
+own start pose at several of its frames, the first call and the later ones apart (real motion
+goes on moving away over a call; a generator that darts from each call's start and hovers there
+does not), and the spread of the later calls' largest displacement. A generator that waits too
+long after a still seed turns stretches of standing about into whole clips of it, and a
+classifier trained on its clips learns standing about as whichever action stands about most
+(docs/trials/arms-feet-and-30s.md, "How soon the generator sets off"). With ``--cas`` it also
+trains the scoreboard's CAS classifiers (its seeds, its classifier, its cached real-trained
+side) on the clips generated from the training seeds twice, with and without the continuations
+that stay put, and prints both scores and the recall of the real held-out clips that stay put
+and that move (takes a few minutes per model):
 
     python benchmarks/bench_onset.py DIR [DIR ...] [--model improved] [--cas]
 

@@ -53,9 +53,7 @@ class ModelConfig:
     critic_projection: bool = False  # sequence critic: add a projection of the control onto its pooled features
     critic_global: bool = False  # sequence critic: a small MLP scores the time-averaged features of the whole sequence
     critic_spread: bool = False  # sequence critic: score the spread of pooled features per label (minibatch std)
-    critic_lags: tuple[
-        int, ...
-    ] = ()  # sequence critic: lags L (frames) of extra input channels, pose minus pose L before
+    critic_lags: tuple[int, ...] = ()  # sequence critic: lags L (frames) of inputs, pose minus pose L frames before
     classifier_hidden: int = 64
     lstm_hidden: int = 256
     lstm_layers: int = 2

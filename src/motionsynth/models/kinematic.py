@@ -273,12 +273,12 @@ class SequenceCritic(nn.Module):
     Each frame's pose, its velocity and its acceleration (finite differences, the first frames
     repeated) and the control vector are the input channels; ``model.critic_lags`` adds, for
     each lag L, the pose minus the pose L frames before (the first frame's for the first L
-    frames), scaled by 4 / sqrt(L): how far the body has travelled over L frames, which
-    real motion does steadily and a generator that darts from each call's start pose and
-    hovers there does not, shown to the critic directly rather than left to its deepest layers. Two strided convolutions reach a
-    half-rate and a quarter-rate scale; self-attention runs at the quarter rate; each scale has
-    its own 1x1 scoring layer, averaged over time, so every seam of a rollout is judged and the
-    score does not depend on the length. No batch statistics: the gradient penalty is per sample.
+    frames), scaled by 4 / sqrt(L): how far the body has travelled over L frames, shown to the
+    critic directly rather than left to its deeper layers (docs/trials/seams-and-smoothing.md,
+    "How far a call travels"). Two strided convolutions reach a half-rate and a quarter-rate
+    scale; self-attention runs at the quarter rate; each scale has its own 1x1 scoring layer,
+    averaged over time, so every seam of a rollout is judged and the score does not depend on
+    the length. No batch statistics: the gradient penalty is per sample.
     ``model.critic_projection`` adds, at each scale, the inner product of a learned embedding of
     the control vector with the time-averaged features (the projection discriminator of Miyato
     and Koyama, 2018), so the score says how well the motion fits its label, not only its input.
